@@ -1,0 +1,7 @@
+# The engine: no HTTP, SQL, file formats or global state.
+file(GLOB CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.c)
+add_library(granary_core STATIC ${CORE_SOURCES})
+target_include_directories(granary_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                        PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(granary_core PUBLIC OpenMP::OpenMP_C m)
+target_compile_definitions(granary_core PRIVATE GRANARY_VERSION="${PROJECT_VERSION}")

@@ -1,0 +1,243 @@
+/* The simulation: create from a scene, run its stages, observe, save and restore.
+ *
+ * A GrSim owns all engine state; there is no global state, so several
+ * simulations may run in one process (the daemon runs jobs side by side).
+ * Everything the engine measures reaches the caller through a GrObserver:
+ * the engine never writes files itself. */
+#ifndef GRANARY_SIM_H
+#define GRANARY_SIM_H
+
+#include <stdint.h>
+
+#include "granary/error.h"
+#include "granary/scene.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct GrSim GrSim;
+
+typedef struct GrRunOptions {
+    int threads; /* OpenMP threads for this simulation; 0 = the OpenMP default */
+} GrRunOptions;
+
+/* ---- what the observer receives ---------------------------------------- */
+
+/* Geometry facts the measurements need, derived from the scene's walls. */
+typedef struct GrSiloInfo {
+    int has_silo;           /* 1 when the scene has a cylinder and a base */
+    double center[2];       /* axis (m) */
+    double silo_radius;     /* Rs (m) */
+    double orifice_radius;  /* D/2 (m) */
+    double base_z;          /* m */
+    double grain_diameter;  /* mean d (m) */
+    double grain_mass;      /* mean m (kg) */
+    double grain_density;   /* kg/m3 */
+} GrSiloInfo;
+
+/* The packing as the discharge starts (after the last settle). */
+typedef struct GrPackingInfo {
+    long grains;          /* in the silo */
+    double fill_height;   /* m above the base: top of the column (piston face when present) */
+    double bulk_density;  /* kg/m3 = grain mass in the silo / (pi Rs^2 fill_height) */
+    double solid_fraction;
+    double beverloo_rate; /* grains/s: C rho_b sqrt(g) (D - k d)^(5/2) / m */
+    double piston_mass;   /* kg, 0 without a piston */
+} GrPackingInfo;
+
+typedef enum GrEventType {
+    GR_EVENT_STAGE_BEGIN,
+    GR_EVENT_STAGE_END,
+    GR_EVENT_RUN_END
+} GrEventType;
+
+typedef struct GrStageEvent {
+    GrEventType type;
+    int stage;           /* index into scene stages */
+    const char *name;
+    GrStageType stage_type;
+    long step;
+    double time;
+    const char *reason;  /* STAGE_END: "condition", "max_time", "stall", "instant" */
+    const GrPackingInfo *packing; /* at the discharge's STAGE_BEGIN, else NULL */
+} GrStageEvent;
+
+/* One sample of the global series. */
+typedef struct GrSeriesRecord {
+    long step;
+    double time;          /* s */
+    int stage;
+    long grains;          /* active grains in the scene */
+    long grains_in_silo;  /* centre above the base plane */
+    long discharged;      /* grains that left through the orifice since t = 0 */
+    double kinetic_energy;/* J, translational + rotational, grains only */
+    double bottom_force;  /* N, vertical force of the grains on the base (plate and rim) */
+    double bottom_pressure; /* Pa, bottom_force / annulus area pi (Rs^2 - R0^2) */
+    double piston_z;      /* m, NaN without an active piston */
+    double piston_v;      /* m/s */
+    double piston_force;  /* N, upward force of the grains on the piston */
+    double max_overlap;   /* fraction of d, largest overlap since the last sample */
+    long contacts;        /* grain-grain contacts now */
+} GrSeriesRecord;
+
+/* Azimuthally averaged (r, z) fields of one snapshot, row-major [iz][ir].
+ * Averages are over grains whose centre lies in the bin; bins without a grain
+ * hold count 0 and value 0. Pressure is the contact-stress pressure
+ * -tr(sigma)/3 of the bin's grains' contacts per bin volume. */
+typedef struct GrFieldSnapshot {
+    long step;
+    double time;
+    long grains_in_silo;
+    int nr, nz;
+    double bin_size; /* m */
+    double z0;       /* m, bottom of the grid (the base plane) */
+    const float *count;    /* grains (centres) in the bin */
+    const float *vz;       /* m/s mean */
+    const float *vr;       /* m/s mean, outward positive */
+    const float *density;  /* solid fraction: grain volume of centres in bin / bin volume */
+    const float *pressure; /* Pa */
+} GrFieldSnapshot;
+
+/* Full particle data of one snapshot (arrays of n, 3n). Gone grains are absent;
+ * id identifies a grain across snapshots. */
+typedef struct GrParticleSnapshot {
+    long step;
+    double time;
+    long n;
+    const int64_t *id;
+    const double *position;
+    const double *velocity;
+    const double *angular_velocity; /* NULL when the scene has no rotation */
+    const double *radius;
+} GrParticleSnapshot;
+
+typedef struct GrProgress {
+    int stage;
+    const char *stage_name;
+    int nstages;
+    double stage_fraction; /* 0..1 estimate */
+    double fraction;       /* 0..1 of the whole run, weighted by stage */
+    long step;
+    double time;
+    long grains;
+    long grains_in_silo;
+    double particle_steps_per_s; /* over the last progress interval */
+    double eta_s;                /* wall seconds, < 0 when unknown */
+    double wall_s;               /* since the run started */
+    const double *stage_seconds; /* time per pipeline stage, GR_PIPE_COUNT values */
+} GrProgress;
+
+/* Pipeline stages of one step, timed into GrProgress.stage_seconds. */
+enum { GR_PIPE_NEIGHBOURS, GR_PIPE_PAIRS, GR_PIPE_WALLS, GR_PIPE_INTEGRATE, GR_PIPE_MEASURE,
+       GR_PIPE_COUNT };
+const char *gr_pipe_name(int pipe);
+
+/* Callbacks return 0 to go on; non-zero stops the run with err (set it) or, when
+ * err is left GR_OK, with GR_ERR_INTERRUPTED. Any callback may be NULL. */
+typedef struct GrObserver {
+    void *user;
+    int (*on_event)(void *user, const GrStageEvent *ev, GrError *err);
+    int (*on_series)(void *user, const GrSeriesRecord *rec, GrError *err);
+    int (*on_field)(void *user, const GrFieldSnapshot *snap, GrError *err);
+    int (*on_particles)(void *user, const GrParticleSnapshot *snap, GrError *err);
+    int (*on_progress)(void *user, const GrProgress *p, GrError *err);
+    /* At each sync point (every numerics.sync_every steps, and at stage
+     * boundaries) the state is canonical: a checkpoint taken here (gr_sim_save)
+     * continues bit for bit like the uninterrupted run. */
+    int (*on_sync)(void *user, GrSim *sim, GrError *err);
+    double progress_interval_s; /* wall seconds between on_progress calls; 0 = 1 s */
+} GrObserver;
+
+/* ---- lifecycle ----------------------------------------------------------- */
+
+GrSim *gr_sim_create(const GrScene *scene, const GrRunOptions *opt, GrError *err);
+void gr_sim_free(GrSim *sim);
+
+/* Runs the remaining stages to the end. Returns GR_OK when the last stage ended;
+ * on any error the state is left as it was at the failure, for inspection. */
+GrStatus gr_sim_run(GrSim *sim, const GrObserver *obs, GrError *err);
+
+/* Advances exactly nsteps steps within the current stage logic, without stage
+ * transitions firing observers other than obs (may be NULL). For tests. */
+GrStatus gr_sim_advance(GrSim *sim, long nsteps, const GrObserver *obs, GrError *err);
+
+/* ---- inspection (tests, measurements) ----------------------------------- */
+
+long gr_sim_step_count(const GrSim *sim);
+double gr_sim_time(const GrSim *sim);
+int gr_sim_stage(const GrSim *sim); /* current stage index, nstages when done */
+const GrScene *gr_sim_scene(const GrSim *sim);
+GrSiloInfo gr_sim_silo_info(const GrSim *sim);
+
+/* Active grains, in the engine's current (spatially sorted) order. */
+long gr_sim_grain_count(const GrSim *sim);
+typedef struct GrGrain {
+    int64_t id;
+    double x[3], v[3], w[3];
+    double radius;
+    double f[3], t[3]; /* last force and torque, gravity included */
+} GrGrain;
+/* Index lookup by id: returns -1 when the grain is gone. O(N). */
+long gr_sim_find_grain(const GrSim *sim, int64_t id);
+GrGrain gr_sim_grain(const GrSim *sim, long index);
+void gr_sim_set_grain_velocity(GrSim *sim, long index, const double v[3], const double w[3]);
+
+/* Piston state; returns 0 when there is no active piston. */
+int gr_sim_piston(const GrSim *sim, double *z, double *v, double *force);
+
+/* Measurements over the current state. */
+double gr_sim_kinetic_energy(const GrSim *sim); /* J */
+double gr_sim_max_overlap(const GrSim *sim);    /* fraction of d, in the last force pass */
+long gr_sim_contact_count(const GrSim *sim);
+/* Vertical force of grains on a wall (N) in the last force pass. */
+double gr_sim_wall_force_z(const GrSim *sim, int wall);
+/* Total force vector on a wall. */
+void gr_sim_wall_force(const GrSim *sim, int wall, double f[3]);
+GrPackingInfo gr_sim_packing_info(const GrSim *sim);
+/* FNV-1a hash of positions, velocities and angular velocities in id order:
+ * equal hashes mean bitwise equal states. */
+uint64_t gr_sim_state_hash(const GrSim *sim);
+
+/* ---- save / restore -------------------------------------------------------
+ * A GrState is everything needed to continue a run bit for bit: grains,
+ * contact histories, piston, stage progress, counters and the random stream.
+ * Take it in on_sync (or after a stage ended). The formats layer stores it. */
+enum { GR_STATE_NINT = 32, GR_STATE_NREAL = 32 };
+typedef struct GrState {
+    uint64_t scene_hash; /* of the scene parts the state depends on */
+    long n;
+    int64_t *id;
+    double *position, *velocity, *angular_velocity; /* 3n */
+    double *radius;                                  /* n */
+    int32_t *material;                               /* n */
+    long npairs; /* grain-grain contact histories, keyed by ids (a < b) */
+    int64_t *pair_a, *pair_b;
+    double *pair_xi; /* 3 npairs, in the orientation of a relative to b */
+    long nwall;      /* grain-wall histories */
+    int64_t *wall_grain;
+    int32_t *wall_index;
+    double *wall_xi; /* 3 nwall */
+    long nexits;     /* exit times of discharged grains so far (for Q) */
+    double *exit_time;
+    uint64_t ints[GR_STATE_NINT];   /* opaque engine counters */
+    double reals[GR_STATE_NREAL];   /* opaque engine scalars */
+} GrState;
+
+GrStatus gr_sim_save(const GrSim *sim, GrState *out, GrError *err);
+void gr_state_free(GrState *state);
+/* A simulation of scene continued from state. The scene must match the one the
+ * state was saved from in materials, grains, walls, numerics and in its stages up
+ * to the saved stage (GR_ERR_MISMATCH otherwise); later stages and the piston mass
+ * may differ, which is what lets one packing serve a sweep over W. */
+GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrState *state,
+                      GrError *err);
+/* The hash a state of this scene would carry when saved at the given stage. */
+uint64_t gr_scene_state_hash(const GrScene *scene, int stage);
+
+const char *gr_version(void);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

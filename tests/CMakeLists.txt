@@ -1,0 +1,13 @@
+# One executable per test_*.c; labels from the file name's second word:
+# test_unit_*, test_physics_*, test_scene_*, test_stability_*, test_result_*.
+file(GLOB TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
+foreach(src ${TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE granary_api)
+  add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  string(REGEX MATCH "^test_([a-z]+)_" _m ${name})
+  set_tests_properties(${name} PROPERTIES LABELS "${CMAKE_MATCH_1}" TIMEOUT 900
+                       ENVIRONMENT "GRANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR};GRANARY_BINARY_DIR=${PROJECT_BINARY_DIR}")
+endforeach()
