@@ -11,7 +11,7 @@ endif()
 option(GRANARY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GRANARY_NATIVE "Tune for the build machine (-march=native)" OFF)
 
-add_compile_options(-Wall -Wextra -Werror -D_POSIX_C_SOURCE=200809L)
+add_compile_options(-Wall -Wextra -Werror -D_DEFAULT_SOURCE)
 # Determinism: no fused multiply-add contraction, so results do not depend on
 # what the compiler chose to fuse (the same scene gives the same bits).
 add_compile_options(-ffp-contract=off)
