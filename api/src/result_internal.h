@@ -1,0 +1,55 @@
+/* The result writer's private state, shared by its parts: result_writer.c
+ * (lifecycle, stages, packing), result_series.c (/observables), result_frames.c
+ * (/fields and /particles) and result_derived.c (/derived at finish). */
+#ifndef GRANARY_RESULT_INTERNAL_H
+#define GRANARY_RESULT_INTERNAL_H
+
+#include <hdf5.h>
+
+#include "granary/result_file.h"
+
+/* Records gathered before one block write: HDF5 calls per record would cost
+ * more than the simulation steps between two records. */
+enum { GR_RESULT_BLOCK = 256 };
+
+struct GrResultWriter {
+    char path[4096];
+    char part[4104];
+    hid_t file;
+    GrSeriesRecord block[GR_RESULT_BLOCK];
+    int nblock;
+    /* particle frames: rows per frame (fixed for the file) and scatter buffers */
+    long particle_rows;
+    int64_t *p_id;
+    double *p_pos, *p_vel, *p_ang, *p_rad;
+    int failed; /* a write failed: later callbacks refuse, finish fails */
+};
+
+/* Observable names with their unit, in GrSeriesRecord order. */
+typedef enum { GR_OBS_I64, GR_OBS_F64, GR_OBS_I32 } GrObsType;
+typedef struct GrObservableDef {
+    const char *name;
+    GrObsType type;
+    const char *unit;
+} GrObservableDef;
+extern const GrObservableDef gr_observables[];
+extern const int gr_nobservables;
+
+GrStatus gr_result_series_create(GrResultWriter *w, GrError *err);
+GrStatus gr_result_series_add(GrResultWriter *w, const GrSeriesRecord *rec, GrError *err);
+GrStatus gr_result_series_flush(GrResultWriter *w, GrError *err);
+GrStatus gr_result_series_truncate(GrResultWriter *w, long step, GrError *err);
+
+GrStatus gr_result_fields_add(GrResultWriter *w, const GrFieldSnapshot *s, GrError *err);
+GrStatus gr_result_particles_add(GrResultWriter *w, const GrParticleSnapshot *s, GrError *err);
+/* Drops field and particle frames with step > `step`. */
+GrStatus gr_result_frames_truncate(GrResultWriter *w, long step, GrError *err);
+
+GrStatus gr_result_derived_write(GrResultWriter *w, GrError *err);
+
+/* Rows of a dataset group whose `step` dataset holds steps <= step (steps are
+ * written in increasing order). */
+GrStatus gr_result_rows_upto(hid_t file, const char *step_path, long step, hsize_t *rows,
+                             GrError *err);
+
+#endif
