@@ -1,0 +1,167 @@
+/* Oblique impacts with friction against the rigid-body theory of Maw, Barber
+ * and Fawcett: in gross sliding (tan(theta) > 3.5 mu (1 + e)) the tangential
+ * restitution is e_t = 1 - mu (1 + e) / tan(theta) and the spin R w = 2.5 mu
+ * (1 + e) v_n; below that angle the slip stops during the contact, and the
+ * contact point leaves at most as fast as it came (it may reverse, through the
+ * tangential compliance). Grain onto a plane and grain onto grain, no gravity,
+ * contact starting exactly at touching, small time step. */
+#include "check.h"
+#include "physics_util.h"
+
+#define MU 0.3
+#define E_N 0.95
+#define V_N 0.2 /* m/s normal approach speed: peak overlap ~1% of d keeps the */
+                /* lever arm R - delta/2 within 0.5% of R */
+#define DT 1e-7
+
+typedef struct Oblique {
+    double e_n;        /* normal restitution */
+    double e_t;        /* tangential restitution of the centre (relative) velocity */
+    double spin;       /* R w / v_n of grain 0 (about the axis friction drives) */
+    double spin_other; /* same for grain 1 (grain-grain) */
+    double cp_ratio;   /* contact-point tangential velocity out / in */
+    int ok;
+} Oblique;
+
+/* theta: angle of the approach velocity from the normal (degrees). */
+static Oblique oblique(int wall, double theta_deg)
+{
+    Oblique out = {0};
+    const double r = PU_D / 2;
+    double th = theta_deg * M_PI / 180;
+    double vt = V_N * tan(th);
+    char *grains;
+    if (wall)
+        grains = pu_printf("\"positions\": [[0, 0, %.17g]], \"velocities\": [[%.17g, 0, %.17g]]", r,
+                           vt, -V_N);
+    else
+        /* normal along x, tangential along y, each grain carries half */
+        grains = pu_printf("\"positions\": [[%.17g, 0, 0], [%.17g, 0, 0]],"
+                           " \"velocities\": [[%.17g, %.17g, 0], [%.17g, %.17g, 0]]",
+                           -r, r, V_N / 2, vt / 2, -V_N / 2, -vt / 2);
+    char *json =
+        pu_printf("{\"name\": \"oblique\", \"seed\": 1, \"gravity\": [0, 0, 0],"
+                  " \"materials\": {\"glass\": {\"youngs_modulus\": %g, \"poisson_ratio\": %g,"
+                  " \"density\": %g}},"
+                  " \"contacts\": [{\"between\": [\"glass\", \"glass\"], \"restitution\": %g,"
+                  " \"friction\": %g}],"
+                  " \"grains\": {\"list\": {\"material\": \"glass\", \"diameter\": %g, %s}},"
+                  " \"walls\": [%s],"
+                  " \"stages\": [{\"type\": \"run\", \"time\": 1}],"
+                  " \"outputs\": {\"series_interval\": 1},"
+                  " \"numerics\": {\"dt\": %g, \"skin\": 0.00015}}",
+                  PU_Y, PU_NU, PU_RHO, E_N, MU, PU_D, grains,
+                  wall ? "{\"name\": \"floor\", \"type\": \"plane\", \"material\": \"glass\","
+                         " \"point\": [0, 0, 0], \"normal\": [0, 0, 1]}"
+                       : "",
+                  DT);
+    free(grains);
+    PuSim *p = pu_sim_new(json, 1);
+    free(json);
+    if (!p)
+        return out;
+    GrGrain a, b;
+    int started = 0;
+    for (long s = 1; s <= 20000; s++) {
+        if (pu_advance(p->sim, 1) != GR_OK || !pu_grain(p->sim, 0, &a))
+            break;
+        double delta;
+        if (wall) {
+            delta = r - a.x[2];
+        } else {
+            if (!pu_grain(p->sim, 1, &b))
+                break;
+            double dx[3] = {b.x[0] - a.x[0], b.x[1] - a.x[1], b.x[2] - a.x[2]};
+            delta = 2 * r - pu_norm(dx);
+        }
+        if (delta > 0)
+            started = 1;
+        if (delta <= 0 && started) {
+            if (wall) {
+                /* friction along -x at the contact point below the centre spins +y;
+                 * contact point velocity v_x - R w_y */
+                out.e_n = a.v[2] / V_N;
+                out.e_t = a.v[0] / vt;
+                out.spin = r * a.w[1] / V_N;
+                out.cp_ratio = (a.v[0] - r * a.w[1]) / vt;
+            } else {
+                /* grain 0 at -x moving +y relative: friction on it along -y at the
+                 * contact point +x spins it -z... w_z < 0 for both */
+                out.e_n = (b.v[0] - a.v[0]) / V_N;
+                out.e_t = (a.v[1] - b.v[1]) / vt;
+                out.spin = -r * a.w[2] / V_N;
+                out.spin_other = -r * b.w[2] / V_N;
+                /* contact point of 0 at +r x: v + w x (r x) has y part w_z r; of 1
+                 * at -r x: y part -w_z r */
+                double cp0 = a.v[1] + a.w[2] * r, cp1 = b.v[1] - b.w[2] * r;
+                out.cp_ratio = (cp0 - cp1) / vt;
+            }
+            out.ok = 1;
+            break;
+        }
+    }
+    pu_sim_free(p);
+    return out;
+}
+
+static void sliding_case(int wall, double theta)
+{
+    double tn = tan(theta * M_PI / 180);
+    printf("%s, theta = %g deg (tan %.3f, sliding above %.3f), mu = %g, e = %g\n",
+           wall ? "grain-wall" : "grain-grain", theta, tn, 3.5 * MU * (1 + E_N), MU, E_N);
+    Oblique o = oblique(wall, theta);
+    CHECK(o.ok, "impact at %g deg did not complete", theta);
+    if (!o.ok)
+        return;
+    CHECK_REL(o.e_n, E_N, 5e-3, "normal restitution");
+    /* Rigid-body theory. The tangential spring must first load to mu F_n (a
+     * short micro-slip phase), the Coulomb bound uses |F_n| of the whole normal
+     * force (which is slightly negative at the very end), and the lever arm is
+     * R - delta/2: each is well under 1% here; 2% tolerance. */
+    CHECK_REL(o.e_t, 1 - MU * (1 + E_N) / tn, 2e-2, "tangential restitution e_t");
+    double spin = (wall ? 2.5 : 1.25) * MU * (1 + E_N);
+    CHECK_REL(o.spin, spin, 3e-2, "spin R w / v_n");
+    if (!wall)
+        CHECK_REL(o.spin_other, spin, 3e-2, "spin R w / v_n of the other grain");
+    CHECK_REL(o.cp_ratio, 1 - 3.5 * MU * (1 + E_N) / tn, 5e-2,
+              "contact-point tangential velocity out/in");
+}
+
+static void sticking_case(int wall, double theta)
+{
+    double tn = tan(theta * M_PI / 180);
+    printf("%s, theta = %g deg (tan %.3f, sticking below %.3f)\n",
+           wall ? "grain-wall" : "grain-grain", theta, tn, 3.5 * MU * (1 + E_N));
+    Oblique o = oblique(wall, theta);
+    CHECK(o.ok, "impact at %g deg did not complete", theta);
+    if (!o.ok)
+        return;
+    CHECK_REL(o.e_n, E_N, 5e-3, "normal restitution");
+    printf("  e_t %.4f, contact-point velocity out/in %.4f (rigid rolling: e_t 5/7, ratio 0)\n",
+           o.e_t, o.cp_ratio);
+    /* The slip stops: the contact point leaves no faster than it came (elastic
+     * tangential energy at most returned, with damping less) and not in the
+     * forward direction the sliding formula 1 - 3.5 mu (1 + e)/tan would give for
+     * an unstopped slip (that value is negative here, i.e. the slip would have
+     * had to reverse under kinetic friction, which Coulomb forbids). */
+    CHECK(o.cp_ratio > -1.0 && o.cp_ratio < 0.05,
+          "contact-point velocity ratio %.4f outside (-1, 0.05)", o.cp_ratio);
+    /* Coulomb: the tangential impulse is at most mu times the normal one. */
+    double et_min = 1 - MU * (1 + E_N) / tn;
+    CHECK(o.e_t >= et_min - 0.01, "e_t %.4f below the Coulomb bound %.4f", o.e_t, et_min);
+    /* e_t = 1 + (ratio - 1)/3.5 from the impulse balance: consistency of the
+     * engine's angular and linear updates (lever arm within 1%). */
+    CHECK_ABS(o.e_t, 1 + (o.cp_ratio - 1) / 3.5, 1e-2, "e_t from the impulse balance");
+}
+
+int main(void)
+{
+    for (int wall = 1; wall >= 0; wall--) {
+        sliding_case(wall, 70);
+        sliding_case(wall, 80);
+        sticking_case(wall, 10);
+        sticking_case(wall, 35);
+        sticking_case(wall, 55);
+    }
+    return check_exit();
+}
