@@ -17,10 +17,10 @@
  * Exact equality on purpose: the writer prints round-tripping doubles. */
 static const char *scene_diff(const GrScene *a, const GrScene *b)
 {
-#define SAME(f)                                                                              \
-    do {                                                                                     \
-        if (memcmp(&a->f, &b->f, sizeof a->f) != 0)                                          \
-            return #f;                                                                       \
+#define SAME(f)                                                                                    \
+    do {                                                                                           \
+        if (memcmp(&a->f, &b->f, sizeof a->f) != 0)                                                \
+            return #f;                                                                             \
     } while (0)
     SAME(name);
     SAME(seed);
@@ -41,8 +41,7 @@ static const char *scene_diff(const GrScene *a, const GrScene *b)
             return "grains.position";
         if (memcmp(a->grains.velocity, b->grains.velocity, 3 * n * sizeof(double)))
             return "grains.velocity";
-        if (memcmp(a->grains.angular_velocity, b->grains.angular_velocity,
-                   3 * n * sizeof(double)))
+        if (memcmp(a->grains.angular_velocity, b->grains.angular_velocity, 3 * n * sizeof(double)))
             return "grains.angular_velocity";
         if (memcmp(a->grains.diameter, b->grains.diameter, n * sizeof(double)))
             return "grains.diameter";
@@ -120,7 +119,7 @@ static int check_dir(const char *dir)
             continue;
         count++;
         GrDtLimit lim = gr_scene_dt_limit(&s);
-        printf("  %-40s ok: dt %.3g <= limit %.3g (t_R %.3g, t_c %.3g at %.3g m/s)\n", e->d_name,
+        printf("  %-32s ok: dt %.3g, limit %.3g (t_R %.3g, t_c %.3g at %.3g m/s)\n", e->d_name,
                s.numerics.dt, lim.limit, lim.rayleigh_time, lim.contact_time, lim.max_speed);
         check_round_trip(path, &s);
         GrScene copy;
@@ -224,8 +223,44 @@ static void check_dt_limit_by_hand(void)
     CHECK_REL(lim.limit, fmin(0.5 * tr, 2.94328 * dmax / 5.0), 1e-12, "dt limit (s)");
 }
 
+/* The expanded shorthand is complete general form and parses to the same scene. */
+static void check_expand(const char *file)
+{
+    char *text = NULL;
+    size_t len = 0;
+    FILE *f = fopen(file, "rb");
+    CHECK(f != NULL, "cannot open %s", file);
+    if (!f)
+        return;
+    text = malloc(1 << 16);
+    if (text)
+        len = fread(text, 1, 1 << 16, f);
+    fclose(f);
+    if (!text)
+        return;
+    GrError err;
+    char *general = gr_scene_expand_json(text, len, &err);
+    CHECK(general != NULL, "%s: expand failed at '%s': %s", file, err.path, err.message);
+    CHECK(general && !strstr(general, "\"silo\""), "%s: expansion still has the shorthand", file);
+    GrScene a, b;
+    if (general && gr_scene_parse(text, len, &a, &err) == GR_OK) {
+        CHECK(gr_scene_parse(general, strlen(general), &b, &err) == GR_OK,
+              "%s: expanded form rejected at '%s': %s", file, err.path, err.message);
+        if (b.nmaterials) {
+            const char *diff = scene_diff(&a, &b);
+            CHECK(diff == NULL, "%s: expansion changed %s", file, diff);
+            gr_scene_free(&b);
+        }
+        gr_scene_free(&a);
+    }
+    free(general);
+    free(text);
+}
+
 int main(void)
 {
+    check_expand("../api/scenes/silo-small-forced.json");
+    check_expand("../api/scenes/silo-paper.json");
     int n = check_dir("../api/scenes");
     CHECK(n >= 7, "api/scenes holds %d valid scenes, expected at least 7", n);
     check_dir("scenes/valid");
