@@ -32,6 +32,24 @@ GrStatus gr_result_finish(GrResultWriter *w, GrError *err);
 /* Close and delete the .part file (failed run). */
 void gr_result_abort(GrResultWriter *w);
 
+/* Summary scalars of a result file (/packing, /derived), NaN where absent, so
+ * that readers without HDF5 headers (the CLI) can show a result. */
+typedef struct GrResultSummary {
+    int complete;        /* /derived exists with status "complete" */
+    long grains;         /* in the silo as the discharge started, -1 if unknown */
+    double fill_height;  /* m */
+    double bulk_density; /* kg/m3 */
+    double solid_fraction;
+    double piston_mass;   /* kg */
+    double beverloo_rate; /* grains/s */
+    double steady_rate;   /* grains/s */
+    double steady_over_beverloo;
+    double onset_height;   /* m */
+    double discharge_time; /* s */
+    char engine_version[32];
+} GrResultSummary;
+GrStatus gr_result_summary(const char *path, GrResultSummary *out, GrError *err);
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,0 +1,307 @@
+/* `granary run`: a scene through the engine into a result file, with a progress
+ * display, optional saving of the settled packing (--save-packing) and starting
+ * from a saved one (--packing). The observer given to the engine chains the
+ * result writer's callbacks with the display and the packing save. */
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "cli.h"
+#include "cli_progress.h"
+#include "granary/result_file.h"
+#include "granary/scene_json.h"
+#include "granary/sim.h"
+#include "granary/state_file.h"
+
+typedef struct RunArgs {
+    const char *scene_file, *output, *save_packing, *save_at, *packing;
+    int threads, quiet;
+} RunArgs;
+
+typedef struct RunCtx {
+    GrObserver result;
+    CliProgress progress;
+    const GrScene *scene;
+    const char *scene_json;
+    const RunArgs *args;
+    int save_stage;   /* index of the stage after which the packing is saved, -1 none */
+    int save_pending; /* that stage ended: save at the next sync point */
+    int saved;
+    long last_step;
+    double particle_steps; /* grains x steps, for the average rate */
+    double wall_s;
+} RunCtx;
+
+static volatile sig_atomic_t interrupted = 0;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    interrupted = 1;
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int usage(void)
+{
+    fprintf(stderr, "usage: granary run SCENE.json -o RESULT.h5 [--threads N] "
+                    "[--save-packing FILE [--save-at STAGE]] [--packing FILE] [--quiet]\n");
+    return CLI_USAGE;
+}
+
+static int parse_args(int argc, char **argv, RunArgs *a)
+{
+    memset(a, 0, sizeof *a);
+    for (int i = 1; i < argc; i++) {
+        const char *o = argv[i];
+        int has_value = i + 1 < argc;
+        if (strcmp(o, "-o") == 0 && has_value)
+            a->output = argv[++i];
+        else if (strcmp(o, "--threads") == 0 && has_value) {
+            char *end;
+            long n = strtol(argv[++i], &end, 10);
+            if (*end || n < 0 || n > 4096) {
+                fprintf(stderr, "granary run: --threads: '%s' is not a thread count\n", argv[i]);
+                return 0;
+            }
+            a->threads = (int)n;
+        } else if (strcmp(o, "--save-packing") == 0 && has_value)
+            a->save_packing = argv[++i];
+        else if (strcmp(o, "--save-at") == 0 && has_value)
+            a->save_at = argv[++i];
+        else if (strcmp(o, "--packing") == 0 && has_value)
+            a->packing = argv[++i];
+        else if (strcmp(o, "--quiet") == 0 || strcmp(o, "-q") == 0)
+            a->quiet = 1;
+        else if (o[0] == '-' || a->scene_file) {
+            fprintf(stderr, "granary run: unexpected argument '%s'\n", o);
+            return 0;
+        } else
+            a->scene_file = o;
+    }
+    if (!a->scene_file || !a->output)
+        return 0;
+    if (a->save_at && !a->save_packing) {
+        fprintf(stderr, "granary run: --save-at needs --save-packing\n");
+        return 0;
+    }
+    return 1;
+}
+
+/* The stage after which --save-packing saves: the one named by --save-at, or
+ * the last settle stage before the first remove_plug. */
+static int find_save_stage(const GrScene *s, const char *name)
+{
+    if (name) {
+        for (int i = 0; i < s->nstages; i++)
+            if (strcmp(s->stages[i].name, name) == 0)
+                return i;
+        return -1;
+    }
+    int settle = -1;
+    for (int i = 0; i < s->nstages; i++) {
+        if (s->stages[i].type == GR_STAGE_REMOVE_PLUG)
+            return settle;
+        if (s->stages[i].type == GR_STAGE_SETTLE)
+            settle = i;
+    }
+    return -1;
+}
+
+static int save_packing(RunCtx *c, GrSim *sim, GrError *err)
+{
+    GrState state;
+    if (gr_sim_save(sim, &state, err) != GR_OK)
+        return 1;
+    GrStatus st = gr_state_write(c->args->save_packing, &state, c->scene_json, err);
+    gr_state_free(&state);
+    if (st != GR_OK)
+        return 1;
+    c->saved = 1;
+    c->save_pending = 0;
+    if (!c->args->quiet) {
+        cli_progress_end(&c->progress);
+        fprintf(stderr, "saved packing after stage '%s' to %s\n",
+                c->scene->stages[c->save_stage].name, c->args->save_packing);
+    }
+    return 0;
+}
+
+static int on_event(void *user, const GrStageEvent *ev, GrError *err)
+{
+    RunCtx *c = user;
+    if (c->result.on_event(c->result.user, ev, err))
+        return 1;
+    if (ev->type == GR_EVENT_STAGE_END && ev->stage == c->save_stage && !c->saved)
+        c->save_pending = 1;
+    return 0;
+}
+
+static int on_series(void *user, const GrSeriesRecord *rec, GrError *err)
+{
+    RunCtx *c = user;
+    return c->result.on_series(c->result.user, rec, err);
+}
+
+static int on_field(void *user, const GrFieldSnapshot *snap, GrError *err)
+{
+    RunCtx *c = user;
+    return c->result.on_field(c->result.user, snap, err);
+}
+
+static int on_particles(void *user, const GrParticleSnapshot *snap, GrError *err)
+{
+    RunCtx *c = user;
+    return c->result.on_particles(c->result.user, snap, err);
+}
+
+static int on_progress(void *user, const GrProgress *p, GrError *err)
+{
+    RunCtx *c = user;
+    (void)err;
+    c->particle_steps += (double)p->grains * (double)(p->step - c->last_step);
+    c->last_step = p->step;
+    cli_progress_show(&c->progress, p);
+    return interrupted; /* non-zero with err left GR_OK: GR_ERR_INTERRUPTED */
+}
+
+static int on_sync(void *user, GrSim *sim, GrError *err)
+{
+    RunCtx *c = user;
+    /* The stage boundary after the chosen stage is a canonical point: a packing
+     * saved here continues bit for bit. */
+    if (c->save_pending && gr_sim_stage(sim) > c->save_stage)
+        return save_packing(c, sim, err);
+    return interrupted;
+}
+
+static void print_run_error(GrSim *sim, const GrError *err)
+{
+    int stage = gr_sim_stage(sim);
+    const GrScene *s = gr_sim_scene(sim);
+    const char *name = stage >= 0 && stage < s->nstages ? s->stages[stage].name : "end";
+    fprintf(stderr, "error: stage '%s', step %ld, t = %.6g s: %s (%s)\n", name,
+            gr_sim_step_count(sim), gr_sim_time(sim), err->message, gr_status_name(err->code));
+}
+
+static void print_summary(RunCtx *c, const char *path, double wall)
+{
+    GrResultSummary s;
+    GrError err = {0};
+    if (gr_result_summary(path, &s, &err) != GR_OK) {
+        fprintf(stderr, "%s: %s\n", path, err.message);
+        return;
+    }
+    printf("result: %s\n", path);
+    printf("steady flow rate Q     %.6g grains/s\n", s.steady_rate);
+    printf("Q / Q_Beverloo         %.4g (Q_B = %.6g grains/s)\n", s.steady_over_beverloo,
+           s.beverloo_rate);
+    printf("bulk density           %.6g kg/m3 (solid fraction %.4g)\n", s.bulk_density,
+           s.solid_fraction);
+    printf("particle-steps/s       %.4g\n", wall > 0 ? c->particle_steps / wall : 0.0);
+    printf("wall time              %.1f s\n", wall);
+}
+
+static GrSim *make_sim(const RunArgs *a, const GrScene *scene, GrError *err)
+{
+    GrRunOptions opt = {a->threads};
+    if (!a->packing)
+        return gr_sim_create(scene, &opt, err);
+    GrState state;
+    if (gr_state_read(a->packing, &state, err) != GR_OK)
+        return NULL;
+    GrSim *sim = gr_sim_restore(scene, &opt, &state, err);
+    gr_state_free(&state);
+    return sim;
+}
+
+int cli_run(int argc, char **argv)
+{
+    RunArgs a;
+    if (!parse_args(argc, argv, &a))
+        return usage();
+    GrScene scene;
+    char *text = NULL;
+    size_t len = 0;
+    int rc = cli_load_scene(a.scene_file, &scene, &text, &len);
+    if (rc != CLI_OK)
+        return rc;
+    GrError err = {0};
+    char *general = gr_scene_expand_json(text, len, &err);
+    free(text);
+    if (!general) {
+        fprintf(stderr, "%s: %s: %s\n", a.scene_file, err.path, err.message);
+        gr_scene_free(&scene);
+        return CLI_USAGE;
+    }
+    RunCtx c = {0};
+    c.scene = &scene;
+    c.scene_json = general;
+    c.args = &a;
+    c.save_stage = -1;
+    if (a.save_packing && (c.save_stage = find_save_stage(&scene, a.save_at)) < 0) {
+        fprintf(stderr, "%s: --save-at: %s\n", a.scene_file,
+                a.save_at ? "no stage of that name" : "no settle stage before remove_plug");
+        free(general);
+        gr_scene_free(&scene);
+        return CLI_USAGE;
+    }
+    GrSim *sim = make_sim(&a, &scene, &err);
+    if (!sim) {
+        fprintf(stderr, "%s: %s%s%s\n", a.packing ? a.packing : a.scene_file, err.path,
+                err.path[0] ? ": " : "", err.message);
+        free(general);
+        gr_scene_free(&scene);
+        return err.code == GR_ERR_INVALID || err.code == GR_ERR_MISMATCH ? CLI_USAGE : CLI_FAILED;
+    }
+    GrResultWriter *w = gr_result_create(a.output, &scene, general, &err);
+    if (!w) {
+        fprintf(stderr, "%s: %s\n", a.output, err.message);
+        gr_sim_free(sim);
+        free(general);
+        gr_scene_free(&scene);
+        return CLI_FAILED;
+    }
+    c.result = gr_result_observer(w);
+    c.last_step = gr_sim_step_count(sim);
+    cli_progress_init(&c.progress, a.quiet);
+    GrObserver obs = {&c,           on_event,    on_series, on_field,
+                      on_particles, on_progress, on_sync,   cli_progress_interval(&c.progress)};
+
+    struct sigaction sa = {0};
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    double t0 = now_s();
+    GrStatus st = gr_sim_run(sim, &obs, &err);
+    double wall = now_s() - t0;
+    cli_progress_end(&c.progress);
+    /* A packing stage that ended the run has no later sync point. */
+    if (st == GR_OK && c.save_pending && save_packing(&c, sim, &err) != 0)
+        st = err.code ? err.code : GR_ERR_IO;
+    if (st == GR_OK && a.save_packing && !c.saved)
+        st = gr_error_set(&err, GR_ERR_STAGE, NULL, "stage '%s' never ended: no packing saved",
+                          scene.stages[c.save_stage].name);
+    if (st != GR_OK) {
+        print_run_error(sim, &err);
+        gr_result_abort(w);
+        rc = CLI_FAILED;
+    } else if (gr_result_finish(w, &err) != GR_OK) {
+        fprintf(stderr, "%s: %s\n", a.output, err.message);
+        rc = CLI_FAILED;
+    } else {
+        print_summary(&c, a.output, wall);
+        rc = CLI_OK;
+    }
+    gr_sim_free(sim);
+    free(general);
+    gr_scene_free(&scene);
+    return rc;
+}
