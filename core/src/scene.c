@@ -244,7 +244,8 @@ static double estimate_speed(const GrScene *scene)
         top = fmax(top, scene->fill.z_min + scene->fill.height);
         bottom = fmin(bottom, scene->fill.z_min);
     }
-    for (int w = 0; w < scene->nwalls; w++) {
+    int nw = scene->nwalls < GR_MAX_WALLS ? scene->nwalls : GR_MAX_WALLS;
+    for (int w = 0; w < nw; w++) {
         const GrWall *wall = &scene->walls[w];
         if (wall->type == GR_WALL_PISTON && wall->active_at_start)
             top = fmax(top, wall->z_start);
@@ -290,7 +291,8 @@ GrDtLimit gr_scene_dt_limit(const GrScene *scene)
             double tc = hertz_time(mi * mj / (mi + mj), effective_modulus(a, b), 0.5 * r, v);
             out.contact_time = fmin(out.contact_time, tc);
         }
-        for (int w = 0; w < scene->nwalls; w++) {
+        int nw = scene->nwalls < GR_MAX_WALLS ? scene->nwalls : GR_MAX_WALLS;
+        for (int w = 0; w < nw; w++) {
             int wm = scene->walls[w].material;
             if (wm < 0 || wm >= nm)
                 continue;
