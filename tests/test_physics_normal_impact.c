@@ -151,7 +151,7 @@ static void phase_averaged_case(int wall, double e)
     CHECK(n == nphase, "only %d of %d impacts completed", n, nphase);
     if (n == 0)
         return;
-    /* REFERENCE.md: a spread of about +-0.5% from the phase at 1 m/s; the average
+    /* Expected: a spread of about +-0.5% from the phase at 1 m/s; the average
      * over phases leaves the O((dt/t_c)^2) ~ 1% integrator error at ~10 steps per
      * contact. 1.5% on the mean, 3% on every single impact. */
     CHECK_REL(sum / n, e, 1.5e-2, "phase-averaged restitution");

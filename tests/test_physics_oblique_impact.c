@@ -4,7 +4,10 @@
  * (1 + e) v_n; below that angle the slip stops during the contact, and the
  * contact point leaves at most as fast as it came (it may reverse, through the
  * tangential compliance). Grain onto a plane and grain onto grain, no gravity,
- * contact starting exactly at touching, small time step. */
+ * contact starting exactly at touching, small time step. Below the sliding
+ * angle the outcome depends on the tangential compliance, so it is compared
+ * with a direct integration of the contact law (LIGGGHTS hertz with
+ * tangential history) besides the bounds theory gives. */
 #include "check.h"
 #include "physics_util.h"
 
@@ -104,6 +107,8 @@ static Oblique oblique(int wall, double theta_deg)
     return out;
 }
 
+static Oblique reference(int wall, double theta_deg);
+
 static void sliding_case(int wall, double theta)
 {
     double tn = tan(theta * M_PI / 180);
@@ -125,6 +130,67 @@ static void sliding_case(int wall, double theta)
         CHECK_REL(o.spin_other, spin, 3e-2, "spin R w / v_n of the other grain");
     CHECK_REL(o.cp_ratio, 1 - 3.5 * MU * (1 + E_N) / tn, 5e-2,
               "contact-point tangential velocity out/in");
+    Oblique ref = reference(wall, theta);
+    CHECK_ABS(o.e_t, ref.e_t, 5e-3, "e_t vs direct integration of the law");
+}
+
+/* Reference: the contact law (LIGGGHTS hertz + tangential history)
+ * integrated here independently with velocity Verlet for the 2-D
+ * problem of the impact (normal z, tangent x, rotation about y). Below the
+ * sliding angle the outcome depends on the tangential compliance (the contact
+ * point's velocity may reverse, Maw-Barber-Fawcett), which rigid-body theory
+ * cannot give; this direct integration can. A pair of equal grains is the same
+ * problem with m/2 for the relative motion and I/2 for the sum of the two spins. */
+static Oblique reference(int wall, double theta_deg)
+{
+    const double r = PU_D / 2, m = pu_grain_mass(PU_D, PU_RHO), inertia = 0.4 * m * r * r;
+    const double me = wall ? m : m / 2, ie = wall ? inertia : inertia / 2, rs = wall ? r : r / 2;
+    const double ys = pu_ystar_same(PU_Y, PU_NU);
+    const double gs = 1.0 / (2 * 2 * (2 - PU_NU) * (1 + PU_NU) / PU_Y);
+    const double beta = log(E_N) / sqrt(log(E_N) * log(E_N) + M_PI * M_PI);
+    double vt = V_N * tan(theta_deg * M_PI / 180);
+    double delta = 0, vx = vt, vz = -V_N, w = 0, xi = 0, fx = 0, fz = 0, tq = 0;
+    int started = 0;
+    for (long s = 0; s < 200000; s++) {
+        vx += DT / 2 * fx / me;
+        vz += DT / 2 * fz / me;
+        w += DT / 2 * tq / ie;
+        delta -= DT * vz;
+        fx = fz = tq = 0;
+        if (delta > 0) {
+            started = 1;
+            double sq = sqrt(rs * delta), sn = 2 * ys * sq, st = 8 * gs * sq;
+            double kn = 4.0 / 3.0 * ys * sq;
+            double gn = -2 * sqrt(5.0 / 6.0) * beta * sqrt(sn * me);
+            double gt = -2 * sqrt(5.0 / 6.0) * beta * sqrt(st * me);
+            double fn = kn * delta - gn * vz, c = r - delta / 2;
+            double vtr = vx - c * w;
+            xi += vtr * DT;
+            double ft = -st * xi;
+            if (fabs(ft) > MU * fabs(fn)) {
+                ft *= MU * fabs(fn) / fabs(ft);
+                xi = -ft / st;
+            } else {
+                ft -= gt * vtr;
+            }
+            fz = fn;
+            fx = ft;
+            tq = -c * ft;
+        } else {
+            xi = 0;
+        }
+        vx += DT / 2 * fx / me;
+        vz += DT / 2 * fz / me;
+        w += DT / 2 * tq / ie;
+        if (started && delta <= 0)
+            break;
+    }
+    /* w is the summed spin for a pair: each grain has w/2 */
+    return (Oblique){.e_n = vz / V_N,
+                     .e_t = vx / vt,
+                     .spin = (wall ? 1 : 0.5) * r * w / V_N,
+                     .cp_ratio = (vx - r * w) / vt,
+                     .ok = 1};
 }
 
 static void sticking_case(int wall, double theta)
@@ -132,26 +198,43 @@ static void sticking_case(int wall, double theta)
     double tn = tan(theta * M_PI / 180);
     printf("%s, theta = %g deg (tan %.3f, sticking below %.3f)\n",
            wall ? "grain-wall" : "grain-grain", theta, tn, 3.5 * MU * (1 + E_N));
-    Oblique o = oblique(wall, theta);
+    Oblique o = oblique(wall, theta), ref = reference(wall, theta);
     CHECK(o.ok, "impact at %g deg did not complete", theta);
     if (!o.ok)
         return;
     CHECK_REL(o.e_n, E_N, 5e-3, "normal restitution");
-    printf("  e_t %.4f, contact-point velocity out/in %.4f (rigid rolling: e_t 5/7, ratio 0)\n",
-           o.e_t, o.cp_ratio);
-    /* The slip stops: the contact point leaves no faster than it came (elastic
-     * tangential energy at most returned, with damping less) and not in the
-     * forward direction the sliding formula 1 - 3.5 mu (1 + e)/tan would give for
-     * an unstopped slip (that value is negative here, i.e. the slip would have
-     * had to reverse under kinetic friction, which Coulomb forbids). */
-    CHECK(o.cp_ratio > -1.0 && o.cp_ratio < 0.05,
-          "contact-point velocity ratio %.4f outside (-1, 0.05)", o.cp_ratio);
+    printf("  rigid rolling would give e_t 5/7 and a contact-point ratio 0\n");
+    /* Theory bounds. The slip stops before the end: the contact point leaves
+     * faster (algebraically) than an unstopped Coulomb slip would let it, and no
+     * faster than it came (the tangential spring returns at most its energy). */
+    double cp_slide = 1 - 3.5 * MU * (1 + E_N) / tn;
+    CHECK(o.cp_ratio > cp_slide + 0.05 && fabs(o.cp_ratio) < 1.0,
+          "contact-point velocity ratio %.4f: not above the sliding value %.4f or |.| >= 1",
+          o.cp_ratio, cp_slide);
     /* Coulomb: the tangential impulse is at most mu times the normal one. */
     double et_min = 1 - MU * (1 + E_N) / tn;
     CHECK(o.e_t >= et_min - 0.01, "e_t %.4f below the Coulomb bound %.4f", o.e_t, et_min);
-    /* e_t = 1 + (ratio - 1)/3.5 from the impulse balance: consistency of the
-     * engine's angular and linear updates (lever arm within 1%). */
+    /* e_t = 1 + (ratio - 1)/3.5 from the impulse balance of a sphere (lever arm
+     * R - delta/2 within 0.5% of R). */
     CHECK_ABS(o.e_t, 1 + (o.cp_ratio - 1) / 3.5, 1e-2, "e_t from the impulse balance");
+    /* The contact law integrated directly: same dt and algorithm, so only the
+     * 2-D reduction and rounding differ; 0.01 absolute on ratios of order 1. */
+    CHECK_ABS(o.cp_ratio, ref.cp_ratio, 1e-2, "contact-point ratio vs direct integration");
+    CHECK_ABS(o.e_t, ref.e_t, 1e-2, "e_t vs direct integration");
+    CHECK_ABS(o.spin, ref.spin, 1e-2, "spin R w / v_n vs direct integration");
+}
+
+/* Maw-Barber-Fawcett's signature: just below the sliding angle the contact
+ * point leaves backwards (its tangential velocity reverses), and for grazing
+ * incidence far below it it keeps most of its velocity (elastic tangential
+ * rebound through a full spring oscillation). */
+static void reversal_case(int wall)
+{
+    Oblique mid = oblique(wall, 45), ref = reference(wall, 45);
+    printf("%s, theta = 45 deg: contact-point ratio %.4f (direct integration %.4f)\n",
+           wall ? "grain-wall" : "grain-grain", mid.cp_ratio, ref.cp_ratio);
+    CHECK(mid.ok && mid.cp_ratio < -0.05, "no reversal of the contact point at 45 deg: %.4f",
+          mid.cp_ratio);
 }
 
 int main(void)
@@ -162,6 +245,7 @@ int main(void)
         sticking_case(wall, 10);
         sticking_case(wall, 35);
         sticking_case(wall, 55);
+        reversal_case(wall);
     }
     return check_exit();
 }
