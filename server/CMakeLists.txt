@@ -1,0 +1,43 @@
+# granaryd: the job-queue daemon (libmicrohttpd, SQLite), its tests, and the
+# scene-parser fuzz target with its corpus replay.
+pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd)
+pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
+find_package(Threads REQUIRED)
+
+file(GLOB GRANARYD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c)
+add_executable(granaryd ${GRANARYD_SOURCES})
+target_link_libraries(granaryd PRIVATE granary_api PkgConfig::MHD PkgConfig::SQLITE
+                      Threads::Threads)
+target_compile_definitions(granaryd PRIVATE
+  GRD_SOURCE_WEB_DIR="${PROJECT_SOURCE_DIR}/web"
+  GRD_DEFAULT_WEB_DIR="${CMAKE_INSTALL_PREFIX}/share/granary/web")
+install(TARGETS granaryd RUNTIME DESTINATION bin)
+
+# End-to-end tests against a real daemon (python3, standard library only).
+find_program(PYTHON3 python3)
+file(GLOB SERVER_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/server/test_*.py)
+if(PYTHON3)
+  foreach(t ${SERVER_TESTS})
+    get_filename_component(name ${t} NAME_WE)
+    add_test(NAME server_${name} COMMAND ${PYTHON3} ${t}
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/tests/server)
+    set_tests_properties(server_${name} PROPERTIES LABELS server TIMEOUT 600
+      ENVIRONMENT "GRANARYD=$<TARGET_FILE:granaryd>;GRANARY_CLI=${PROJECT_BINARY_DIR}/api/granary;GRANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  endforeach()
+endif()
+
+# The scene parser under libFuzzer (clang only) and the corpus replayed as a test
+# in every build.
+set(FUZZ_DIR ${PROJECT_SOURCE_DIR}/tests/fuzz)
+if(EXISTS ${FUZZ_DIR}/fuzz_scene.c)
+  add_executable(fuzz_scene_replay ${FUZZ_DIR}/fuzz_scene.c ${FUZZ_DIR}/replay.c)
+  target_link_libraries(fuzz_scene_replay PRIVATE granary_api)
+  add_test(NAME server_fuzz_scene_replay COMMAND fuzz_scene_replay ${FUZZ_DIR}/corpus)
+  set_tests_properties(server_fuzz_scene_replay PROPERTIES LABELS server TIMEOUT 300)
+  if(CMAKE_C_COMPILER_ID MATCHES "Clang")
+    add_executable(fuzz_scene ${FUZZ_DIR}/fuzz_scene.c)
+    target_compile_options(fuzz_scene PRIVATE -fsanitize=fuzzer)
+    target_link_options(fuzz_scene PRIVATE -fsanitize=fuzzer)
+    target_link_libraries(fuzz_scene PRIVATE granary_api)
+  endif()
+endif()

@@ -1,0 +1,214 @@
+/* Settings of granaryd: defaults < environment (GRANARY_*) < flags.
+ * A non-loopback listen address without a token is refused here, before any
+ * socket is opened, so a misconfigured daemon never serves an open queue. */
+#include "config.h"
+
+#include <arpa/inet.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "util.h"
+
+#ifndef GRD_DEFAULT_WEB_DIR
+#define GRD_DEFAULT_WEB_DIR "share/granary/web"
+#endif
+
+static const char usage[] =
+    "usage: granaryd [options]\n"
+    "  --listen ADDR:PORT   address to serve on (GRANARY_LISTEN, default 127.0.0.1:8080;\n"
+    "                       port 0 picks a free port)\n"
+    "  --port-file FILE     write the bound port to FILE\n"
+    "  --data-dir DIR       database and job files (GRANARY_DATA_DIR, default ./var)\n"
+    "  --jobs N             concurrent jobs (GRANARY_JOBS, default 1)\n"
+    "  --threads T          threads per job (GRANARY_THREADS, default: OpenMP's)\n"
+    "  --token TOKEN        bearer token (GRANARY_TOKEN); required beyond loopback\n"
+    "  --web-dir DIR        dashboard files served at /\n"
+    "  --max-body BYTES     request body limit (default 8388608)\n"
+    "  --max-grains N       grains per scene (default 500000)\n"
+    "  --max-steps N        estimated steps per job (default 2e8)\n"
+    "  --max-disk-mb MB     estimated result size per job (default 20000)\n"
+    "  --checkpoint-s S     wall seconds between checkpoints (default 300)\n"
+    "  --progress-s S       wall seconds between progress writes to the db (default 2)\n"
+    "  --http-threads N     HTTP worker threads (default 4)\n"
+    "  --per-ip N           connections per client address (default 64)\n";
+
+static int set_listen(GrdConfig *c, const char *v, char *msg, size_t msglen)
+{
+    const char *colon = strrchr(v, ':');
+    long port;
+    if (!colon || colon == v || (size_t)(colon - v) >= sizeof c->listen_host ||
+        grd_parse_long(colon + 1, &port) != 0 || port < 0 || port > 65535) {
+        snprintf(msg, msglen, "--listen: expected ADDR:PORT with a numeric IPv4 address, got '%s'",
+                 v);
+        return -1;
+    }
+    memcpy(c->listen_host, v, (size_t)(colon - v));
+    c->listen_host[colon - v] = '\0';
+    if (strcmp(c->listen_host, "localhost") == 0) {
+        strcpy(c->listen_host, "127.0.0.1");
+    }
+    struct in_addr a;
+    if (inet_pton(AF_INET, c->listen_host, &a) != 1) {
+        snprintf(msg, msglen, "--listen: '%s' is not a numeric IPv4 address", c->listen_host);
+        return -1;
+    }
+    c->port = (int)port;
+    return 0;
+}
+
+static int set_str(char *dst, size_t cap, const char *v, const char *name, char *msg, size_t msglen)
+{
+    if (strlen(v) >= cap) {
+        snprintf(msg, msglen, "%s: value too long", name);
+        return -1;
+    }
+    strcpy(dst, v);
+    return 0;
+}
+
+static int set_long(long *dst, const char *v, long lo, long hi, const char *name, char *msg,
+                    size_t msglen)
+{
+    double d;
+    if (grd_parse_double(v, &d) != 0 || d < (double)lo || d > (double)hi || d != (double)(long)d) {
+        snprintf(msg, msglen, "%s: expected an integer in [%ld, %ld], got '%s'", name, lo, hi, v);
+        return -1;
+    }
+    *dst = (long)d;
+    return 0;
+}
+
+static int set_double(double *dst, const char *v, double lo, const char *name, char *msg,
+                      size_t msglen)
+{
+    if (grd_parse_double(v, dst) != 0 || *dst < lo) {
+        snprintf(msg, msglen, "%s: expected a number >= %g, got '%s'", name, lo, v);
+        return -1;
+    }
+    return 0;
+}
+
+/* One setting by its flag name (without "--"). */
+static int apply(GrdConfig *c, const char *name, const char *v, char *msg, size_t msglen)
+{
+    long l = 0;
+    int rc = 0;
+    if (strcmp(name, "listen") == 0) {
+        return set_listen(c, v, msg, msglen);
+    } else if (strcmp(name, "port-file") == 0) {
+        return set_str(c->port_file, sizeof c->port_file, v, "--port-file", msg, msglen);
+    } else if (strcmp(name, "data-dir") == 0) {
+        return set_str(c->data_dir, sizeof c->data_dir, v, "--data-dir", msg, msglen);
+    } else if (strcmp(name, "web-dir") == 0) {
+        return set_str(c->web_dir, sizeof c->web_dir, v, "--web-dir", msg, msglen);
+    } else if (strcmp(name, "token") == 0) {
+        return set_str(c->token, sizeof c->token, v, "--token", msg, msglen);
+    } else if (strcmp(name, "jobs") == 0) {
+        rc = set_long(&l, v, 1, 256, "--jobs", msg, msglen);
+        c->jobs = (int)l;
+    } else if (strcmp(name, "threads") == 0) {
+        rc = set_long(&l, v, 0, 1024, "--threads", msg, msglen);
+        c->threads = (int)l;
+    } else if (strcmp(name, "max-body") == 0) {
+        rc = set_long(&l, v, 1024, 1L << 30, "--max-body", msg, msglen);
+        c->max_body = (size_t)l;
+    } else if (strcmp(name, "max-grains") == 0) {
+        return set_long(&c->max_grains, v, 1, 100000000L, "--max-grains", msg, msglen);
+    } else if (strcmp(name, "max-steps") == 0) {
+        return set_long(&c->max_steps, v, 1, 1000000000000L, "--max-steps", msg, msglen);
+    } else if (strcmp(name, "max-disk-mb") == 0) {
+        return set_long(&c->max_disk_mb, v, 1, 100000000L, "--max-disk-mb", msg, msglen);
+    } else if (strcmp(name, "checkpoint-s") == 0) {
+        return set_double(&c->checkpoint_s, v, 0.1, "--checkpoint-s", msg, msglen);
+    } else if (strcmp(name, "progress-s") == 0) {
+        return set_double(&c->progress_db_s, v, 0.05, "--progress-s", msg, msglen);
+    } else if (strcmp(name, "http-threads") == 0) {
+        rc = set_long(&l, v, 1, 64, "--http-threads", msg, msglen);
+        c->http_threads = (int)l;
+    } else if (strcmp(name, "per-ip") == 0) {
+        rc = set_long(&l, v, 1, 100000, "--per-ip", msg, msglen);
+        c->per_ip_limit = (int)l;
+    } else {
+        snprintf(msg, msglen, "unknown option --%s (see --help)", name);
+        return -1;
+    }
+    return rc;
+}
+
+int grd_config_load(GrdConfig *c, int argc, char **argv, char *msg, size_t msglen)
+{
+    memset(c, 0, sizeof *c);
+    strcpy(c->listen_host, "127.0.0.1");
+    c->port = 8080;
+    strcpy(c->data_dir, "./var");
+    snprintf(c->web_dir, sizeof c->web_dir, "%s", GRD_DEFAULT_WEB_DIR);
+    c->jobs = 1;
+    c->max_body = 8u << 20;
+    c->max_grains = 500000;
+    c->max_steps = 200000000L;
+    c->max_disk_mb = 20000;
+    c->checkpoint_s = 300;
+    c->progress_db_s = 2;
+    c->http_threads = 4;
+    c->per_ip_limit = 64;
+    c->connection_timeout_s = 60;
+
+    static const struct {
+        const char *env, *flag;
+    } envs[] = {{"GRANARY_LISTEN", "listen"}, {"GRANARY_DATA_DIR", "data-dir"},
+                {"GRANARY_JOBS", "jobs"},     {"GRANARY_THREADS", "threads"},
+                {"GRANARY_TOKEN", "token"},   {"GRANARY_WEB_DIR", "web-dir"}};
+    for (size_t i = 0; i < sizeof envs / sizeof envs[0]; i++) {
+        const char *v = getenv(envs[i].env);
+        if (v && *v && apply(c, envs[i].flag, v, msg, msglen) != 0) {
+            size_t n = strlen(msg);
+            snprintf(msg + n, msglen - n, " (from %s)", envs[i].env);
+            return -1;
+        }
+    }
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+            fputs(usage, stdout);
+            return 1;
+        }
+        if (strncmp(a, "--", 2) != 0) {
+            snprintf(msg, msglen, "unexpected argument '%s' (see --help)", a);
+            return -1;
+        }
+        char name[64];
+        const char *eq = strchr(a, '=');
+        const char *v;
+        size_t nl = eq ? (size_t)(eq - a - 2) : strlen(a + 2);
+        if (nl >= sizeof name) {
+            snprintf(msg, msglen, "unknown option '%s'", a);
+            return -1;
+        }
+        memcpy(name, a + 2, nl);
+        name[nl] = '\0';
+        if (eq) {
+            v = eq + 1;
+        } else if (i + 1 < argc) {
+            v = argv[++i];
+        } else {
+            snprintf(msg, msglen, "--%s needs a value", name);
+            return -1;
+        }
+        if (apply(c, name, v, msg, msglen) != 0) {
+            return -1;
+        }
+    }
+    if (!grd_config_is_loopback(c) && c->token[0] == '\0') {
+        snprintf(msg, msglen,
+                 "refusing to listen on %s without a token: set --token or GRANARY_TOKEN",
+                 c->listen_host);
+        return -1;
+    }
+    return 0;
+}
+
+int grd_config_is_loopback(const GrdConfig *c)
+{
+    return strncmp(c->listen_host, "127.", 4) == 0;
+}

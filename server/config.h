@@ -1,0 +1,33 @@
+/* The daemon's settings: defaults, environment variables and command-line flags. */
+#ifndef GRD_CONFIG_H
+#define GRD_CONFIG_H
+
+#include <stddef.h>
+
+typedef struct GrdConfig {
+    char listen_host[64]; /* numeric IPv4 address */
+    int port;             /* 0 = pick a free one */
+    char port_file[1024]; /* "" = none */
+    char data_dir[1024];
+    char web_dir[1024];
+    int jobs;        /* concurrent jobs */
+    int threads;     /* OpenMP threads per job, 0 = default */
+    char token[256]; /* bearer token, "" = none */
+    size_t max_body; /* bytes of a request body */
+    long max_grains;
+    long max_steps;
+    long max_disk_mb;     /* estimated result size per job */
+    double checkpoint_s;  /* wall seconds between checkpoints */
+    double progress_db_s; /* wall seconds between progress writes to the db */
+    int http_threads;
+    int per_ip_limit;
+    int connection_timeout_s;
+} GrdConfig;
+
+/* Fills c from defaults, then the environment, then argv. Returns 0 to run,
+ * 1 when help was printed, -1 on a bad setting (msg says which). */
+int grd_config_load(GrdConfig *c, int argc, char **argv, char *msg, size_t msglen);
+/* 1 when the listen address is a loopback address. */
+int grd_config_is_loopback(const GrdConfig *c);
+
+#endif

@@ -1,0 +1,19 @@
+/* Bounds a submitted scene must stay within: grains, estimated steps and the
+ * estimated size of its result file. */
+#ifndef GRD_LIMITS_H
+#define GRD_LIMITS_H
+
+#include <stddef.h>
+
+#include "config.h"
+#include "granary/scene.h"
+
+/* 0 when the scene fits; else -1 with pointer (relative to the scene, e.g.
+ * "/fill/count") and a detail naming the estimate and the limit. */
+int grd_scene_within_limits(const GrScene *sc, const GrdConfig *cfg, char *pointer, size_t plen,
+                            char *detail, size_t dlen);
+
+/* Maximum nesting depth of a JSON value (1 for a scalar). */
+int grd_json_depth_exceeds(const char *text, size_t len, int max_depth);
+
+#endif

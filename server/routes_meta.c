@@ -1,0 +1,182 @@
+/* The service's own resources: landing page, conformance, OpenAPI description,
+ * health and Prometheus metrics. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "granary/sim.h"
+#include "http.h"
+
+#define OGC_CONF "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/"
+
+static json_t *link(const char *href, const char *rel, const char *type, const char *title)
+{
+    return json_pack("{s:s,s:s,s:s,s:s}", "href", href, "rel", rel, "type", type, "title", title);
+}
+
+static void landing(GrdResponse *rs)
+{
+    json_t *links = json_array();
+    json_array_append_new(links, link("/", "self", "application/json", "this document"));
+    json_array_append_new(links, link("/openapi", "service-desc",
+                                      "application/vnd.oai.openapi+json;version=3.0",
+                                      "the API definition"));
+    json_array_append_new(links, link("/?f=html", "alternate", "text/html", "the dashboard"));
+    json_array_append_new(links,
+                          link("/conformance", "http://www.opengis.net/def/rel/ogc/1.0/conformance",
+                               "application/json", "conformance classes"));
+    json_array_append_new(links,
+                          link("/processes", "http://www.opengis.net/def/rel/ogc/1.0/processes",
+                               "application/json", "the processes"));
+    json_array_append_new(links, link("/jobs", "http://www.opengis.net/def/rel/ogc/1.0/job-list",
+                                      "application/json", "the jobs"));
+    grd_json(rs, 200,
+             json_pack("{s:s,s:s,s:o}", "title", "granary", "description",
+                       "Discrete-element simulations of granular silo discharges, forced by a "
+                       "piston, run as asynchronous jobs (OGC API - Processes)",
+                       "links", links));
+}
+
+static void conformance(GrdResponse *rs)
+{
+    grd_json(rs, 200,
+             json_pack("{s:[s,s,s,s,s]}", "conformsTo", OGC_CONF "core", OGC_CONF "json",
+                       OGC_CONF "job-list", OGC_CONF "dismiss",
+                       OGC_CONF "ogc-process-description"));
+}
+
+/* A compact OpenAPI 3.0 description: the paths and what they answer. */
+static void openapi(GrdResponse *rs)
+{
+    static const char *const paths[][3] = {
+        {"/", "get", "Landing page"},
+        {"/conformance", "get", "Conformance classes"},
+        {"/health", "get", "Liveness and queue state"},
+        {"/metrics", "get", "Prometheus metrics"},
+        {"/processes", "get", "List of processes"},
+        {"/processes/{processID}", "get", "Process description"},
+        {"/processes/{processID}/execution", "post", "Submit a job (201, Location /jobs/{jobID})"},
+        {"/jobs", "get", "List of jobs (status, limit, offset)"},
+        {"/jobs/{jobID}", "get", "Job status (ETag, If-None-Match)"},
+        {"/jobs/{jobID}/results", "get", "Result links and summary"},
+        {"/jobs/{jobID}/results/summary", "get", "Packing, geometry and derived numbers"},
+        {"/jobs/{jobID}/results/series", "get", "Global series (names=...)"},
+        {"/jobs/{jobID}/results/flow", "get", "Flow rate against time and column height"},
+        {"/jobs/{jobID}/results/blocks", "get", "Field snapshots grouped by grains left"},
+        {"/jobs/{jobID}/results/field", "get", "Averaged (r, z) field of a block"},
+        {"/jobs/{jobID}/results/profile", "get", "Profile slice of a field"},
+        {"/jobs/{jobID}/results/file", "get", "The HDF5 result file"},
+    };
+    json_t *p = json_object();
+    for (size_t i = 0; i < sizeof paths / sizeof paths[0]; i++) {
+        json_t *item = json_object_get(p, paths[i][0]);
+        if (!item) {
+            item = json_object();
+            json_object_set_new(p, paths[i][0], item);
+        }
+        json_object_set_new(item, paths[i][1],
+                            json_pack("{s:s,s:{s:{s:s}}}", "summary", paths[i][2], "responses",
+                                      "200", "description", "OK"));
+    }
+    json_object_set_new(json_object_get(p, "/jobs/{jobID}"), "delete",
+                        json_pack("{s:s,s:{s:{s:s}}}", "summary", "Dismiss a job", "responses",
+                                  "200", "description", "statusInfo, status dismissed"));
+    grd_json(rs, 200,
+             json_pack("{s:s,s:{s:s,s:s},s:o}", "openapi", "3.0.3", "info", "title", "granary",
+                       "version", gr_version(), "paths", p));
+    rs->content_type = "application/vnd.oai.openapi+json;version=3.0";
+}
+
+static void health(const GrdRequest *rq, GrdResponse *rs)
+{
+    long counts[5];
+    if (grd_store_counts(rq->app->store, counts) != 0) {
+        grd_problem(rs, rq, 503, "store-unavailable", "Service Unavailable", NULL,
+                    "the job database cannot be read");
+        return;
+    }
+    grd_json(rs, 200,
+             json_pack("{s:s,s:s,s:i,s:I,s:I,s:b}", "status", "ok", "version", gr_version(),
+                       "workers", rq->app->cfg.jobs, "queued", (json_int_t)counts[0], "running",
+                       (json_int_t)counts[1], "stopping", atomic_load(&rq->app->stopping) ? 1 : 0));
+}
+
+static void metrics(const GrdRequest *rq, GrdResponse *rs)
+{
+    long counts[5];
+    if (grd_store_counts(rq->app->store, counts) != 0) {
+        grd_problem(rs, rq, 503, "store-unavailable", "Service Unavailable", NULL,
+                    "the job database cannot be read");
+        return;
+    }
+    size_t cap = 16384, n = 0;
+    char *b = malloc(cap);
+    if (!b) {
+        grd_problem(rs, rq, 500, "internal", "Internal Server Error", NULL, "out of memory");
+        return;
+    }
+#define EMIT(...)                                                                                  \
+    if (n < cap)                                                                                   \
+    n += (size_t)snprintf(b + n, cap - n, __VA_ARGS__)
+    EMIT("# HELP granary_queue_length Jobs accepted and waiting for a worker.\n"
+         "# TYPE granary_queue_length gauge\ngranary_queue_length %ld\n",
+         counts[0]);
+    EMIT("# HELP granary_jobs Jobs in the database by state.\n# TYPE granary_jobs gauge\n");
+    for (int i = 0; i < 5; i++) {
+        EMIT("granary_jobs{state=\"%s\"} %ld\n", grd_status_names[i], counts[i]);
+    }
+    EMIT("# HELP granary_workers Concurrent job slots.\n# TYPE granary_workers gauge\n"
+         "granary_workers %d\n",
+         rq->app->cfg.jobs);
+    EMIT("# HELP granary_particle_steps_per_second Simulation speed summed over running "
+         "jobs.\n# TYPE granary_particle_steps_per_second gauge\n"
+         "granary_particle_steps_per_second %.6g\n",
+         grd_queue_particle_rate(rq->app));
+    EMIT("# HELP granary_jobs_started_total Jobs a worker started (or resumed).\n"
+         "# TYPE granary_jobs_started_total counter\ngranary_jobs_started_total %ld\n",
+         atomic_load(&rq->app->jobs_started));
+    EMIT("# HELP granary_http_requests_total HTTP responses by status class.\n"
+         "# TYPE granary_http_requests_total counter\n");
+    for (int c = 1; c < GRD_HTTP_CLASSES; c++) {
+        EMIT("granary_http_requests_total{code=\"%dxx\"} %ld\n", c,
+             atomic_load(&rq->app->http_requests[c]));
+    }
+#undef EMIT
+    grd_text(rs, 200, "text/plain; version=0.0.4", b, n < cap ? n : cap - 1);
+}
+
+int grd_route_meta(const GrdRequest *rq, GrdResponse *rs)
+{
+    static const struct {
+        const char *path;
+        int what;
+    } routes[] = {{"/", 0}, {"/conformance", 1}, {"/openapi", 2}, {"/health", 3}, {"/metrics", 4}};
+    for (size_t i = 0; i < sizeof routes / sizeof routes[0]; i++) {
+        if (strcmp(rq->path, routes[i].path) != 0) {
+            continue;
+        }
+        if (strcmp(rq->method, "GET") != 0 && strcmp(rq->method, "HEAD") != 0) {
+            grd_method_not_allowed(rq, rs, "GET, HEAD");
+            return 1;
+        }
+        switch (routes[i].what) {
+        case 0:
+            landing(rs);
+            break;
+        case 1:
+            conformance(rs);
+            break;
+        case 2:
+            openapi(rs);
+            break;
+        case 3:
+            health(rq, rs);
+            break;
+        default:
+            metrics(rq, rs);
+            break;
+        }
+        return 1;
+    }
+    return 0;
+}

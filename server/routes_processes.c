@@ -1,0 +1,366 @@
+/* /processes: the two processes, their descriptions, and job submission.
+ *
+ * Submission validates everything before the job exists: the body's JSON, its
+ * depth, the inputs' members and types, the scene (with the shared validator,
+ * whose JSON pointer is prefixed by "#/inputs/scene") and the server's bounds.
+ * The 201 is sent only after the row committed. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "granary/scene_json.h"
+#include "http.h"
+#include "limits.h"
+#include "status.h"
+#include "sweep.h"
+
+enum { MAX_OVERWEIGHTS = 64, MAX_PRIORITY = 1000 };
+
+static const struct {
+    const char *id, *title, *description;
+} processes[] = {
+    {"silo-discharge", "Silo discharge",
+     "Runs one scene (pour, settle, optionally load with a piston, discharge) and records "
+     "the global series, binned (r, z) fields and derived flow rates in an HDF5 file."},
+    {"silo-sweep", "Silo discharge sweep over the piston overweight",
+     "Fills and settles the scene once, then runs one discharge per overweight W/W_D from "
+     "that same packing, each as a child job."},
+};
+
+static int process_index(const char *id)
+{
+    for (int i = 0; i < 2; i++) {
+        if (strcmp(id, processes[i].id) == 0) {
+            return i;
+        }
+    }
+    return -1;
+}
+
+static json_t *summary(int i)
+{
+    char href[96];
+    snprintf(href, sizeof href, "/processes/%s", processes[i].id);
+    return json_pack("{s:s,s:s,s:s,s:s,s:[s],s:[s],s:[{s:s,s:s,s:s}]}", "id", processes[i].id,
+                     "title", processes[i].title, "description", processes[i].description,
+                     "version", "1.0.0", "jobControlOptions", "async-execute", "outputTransmission",
+                     "reference", "links", "href", href, "rel", "self", "type", "application/json");
+}
+
+static json_t *description(int i)
+{
+    json_t *d = summary(i);
+    json_t *inputs = json_pack(
+        "{s:{s:s,s:s,s:{s:s,s:s}},s:{s:s,s:s,s:i,s:{s:s,s:i,s:i,s:i}}}", "scene", "title", "Scene",
+        "description",
+        "The scene JSON object (general form or the 'silo' shorthand), see api/SCENE.md", "schema",
+        "type", "object", "contentMediaType", "application/json", "priority", "title", "Priority",
+        "description", "Higher runs first; equal priorities run in order of arrival", "minOccurs",
+        0, "schema", "type", "integer", "minimum", -MAX_PRIORITY, "maximum", MAX_PRIORITY,
+        "default", 0);
+    if (i == 1) {
+        json_object_set_new(
+            inputs, "overweights",
+            json_pack("{s:s,s:s,s:{s:s,s:i,s:i,s:{s:s,s:i}}}", "title", "Overweights",
+                      "description",
+                      "Piston overweights W/W_D, one child job each (W_D = 2 pi Rs^3 rho_b)",
+                      "schema", "type", "array", "minItems", 1, "maxItems", MAX_OVERWEIGHTS,
+                      "items", "type", "number", "minimum", 0));
+    }
+    json_t *outputs =
+        json_pack("{s:{s:s,s:s,s:{s:s,s:s}}}", "result", "title", "Result file", "description",
+                  "HDF5 result (api/RESULTS.md) and its JSON views under /jobs/{jobID}/results",
+                  "schema", "type", "string", "contentMediaType", "application/x-hdf5");
+    json_object_set_new(d, "inputs", inputs);
+    json_object_set_new(d, "outputs", outputs);
+    return d;
+}
+
+/* Validation failure of a member of the body: 400 with its pointer. */
+static void bad_input(GrdResponse *rs, const GrdRequest *rq, const char *pointer,
+                      const char *detail)
+{
+    grd_problem(rs, rq, 400, "invalid-input", "Invalid input", pointer, "%s", detail);
+}
+
+static int read_priority(const json_t *inputs, int *prio, const char **why)
+{
+    json_t *p = json_object_get(inputs, "priority");
+    *prio = 0;
+    if (!p) {
+        return 0;
+    }
+    if (!json_is_integer(p)) {
+        *why = "'priority' must be an integer";
+        return -1;
+    }
+    json_int_t v = json_integer_value(p);
+    if (v < -MAX_PRIORITY || v > MAX_PRIORITY) {
+        *why = "'priority' must be in [-1000, 1000]";
+        return -1;
+    }
+    *prio = (int)v;
+    return 0;
+}
+
+static int read_overweights(const json_t *inputs, char *pointer, size_t plen, char *why,
+                            size_t wlen)
+{
+    json_t *ws = json_object_get(inputs, "overweights");
+    snprintf(pointer, plen, "#/inputs/overweights");
+    if (!ws) {
+        snprintf(why, wlen, "'overweights' is required: an array of W/W_D values");
+        return -1;
+    }
+    if (!json_is_array(ws) || json_array_size(ws) == 0 || json_array_size(ws) > MAX_OVERWEIGHTS) {
+        snprintf(why, wlen, "'overweights' must be an array of 1 to %d numbers", MAX_OVERWEIGHTS);
+        return -1;
+    }
+    size_t i;
+    json_t *w;
+    json_array_foreach(ws, i, w)
+    {
+        double v = json_number_value(w);
+        if (!json_is_number(w) || !isfinite(v) || v < 0 || v > 1e6) {
+            snprintf(pointer, plen, "#/inputs/overweights/%zu", i);
+            snprintf(why, wlen, "an overweight must be a number in [0, 1e6]");
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* Validates a scene text; on failure fills the pointer and the 400 detail. */
+static int check_scene(const GrdRequest *rq, const char *text, char *pointer, size_t plen,
+                       char *why, size_t wlen)
+{
+    GrScene sc;
+    GrError err;
+    gr_error_clear(&err);
+    memset(&sc, 0, sizeof sc);
+    if (gr_scene_parse(text, strlen(text), &sc, &err) != GR_OK) {
+        snprintf(pointer, plen, "#/inputs/scene%s", err.path);
+        snprintf(why, wlen, "%s", err.message[0] ? err.message : "invalid scene");
+        return -1;
+    }
+    char p[256];
+    int rc = grd_scene_within_limits(&sc, &rq->app->cfg, p, sizeof p, why, wlen);
+    if (rc != 0) {
+        snprintf(pointer, plen, "#/inputs/scene%s", p);
+    }
+    gr_scene_free(&sc);
+    return rc;
+}
+
+static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
+{
+    if (grd_json_depth_exceeds(rq->body, rq->body_len, GR_SCENE_MAX_DEPTH + 2)) {
+        grd_problem(rs, rq, 400, "invalid-json", "Invalid JSON", "#",
+                    "the document nests deeper than %d levels", GR_SCENE_MAX_DEPTH + 2);
+        return;
+    }
+    json_error_t je;
+    json_t *doc = json_loadb(rq->body, rq->body_len, JSON_REJECT_DUPLICATES, &je);
+    if (!doc) {
+        grd_problem(rs, rq, 400, "invalid-json", "Invalid JSON", "#",
+                    "the body is not JSON: %s (line %d, column %d)", je.text, je.line, je.column);
+        return;
+    }
+    char pointer[512], why[1024];
+    const char *reason = NULL;
+    json_t *inputs = json_object_get(doc, "inputs");
+    json_t *scene = json_object_get(inputs, "scene");
+    int prio = 0;
+    const char *key;
+    json_t *val;
+    if (!json_is_object(doc)) {
+        bad_input(rs, rq, "#", "the body must be an object {\"inputs\": {...}}");
+        goto done;
+    }
+    json_object_foreach(doc, key, val)
+    {
+        if (strcmp(key, "inputs") && strcmp(key, "outputs") && strcmp(key, "response") &&
+            strcmp(key, "subscriber")) {
+            snprintf(pointer, sizeof pointer, "#/%s", key);
+            snprintf(why, sizeof why, "unknown member '%s'", key);
+            bad_input(rs, rq, pointer, why);
+            goto done;
+        }
+    }
+    if (!json_is_object(inputs)) {
+        bad_input(rs, rq, "#/inputs", "'inputs' is required and must be an object");
+        goto done;
+    }
+    json_object_foreach(inputs, key, val)
+    {
+        if (strcmp(key, "scene") && strcmp(key, "priority") &&
+            !(pi == 1 && strcmp(key, "overweights") == 0)) {
+            snprintf(pointer, sizeof pointer, "#/inputs/%s", key);
+            snprintf(why, sizeof why, "unknown input '%s' for process %s", key, processes[pi].id);
+            bad_input(rs, rq, pointer, why);
+            goto done;
+        }
+    }
+    if (!json_is_object(scene)) {
+        bad_input(rs, rq, "#/inputs/scene", "'scene' is required and must be a scene object");
+        goto done;
+    }
+    if (read_priority(inputs, &prio, &reason) != 0) {
+        bad_input(rs, rq, "#/inputs/priority", reason);
+        goto done;
+    }
+
+    GrdJob job;
+    memset(&job, 0, sizeof job);
+    job.overweight = NAN;
+    job.priority = prio;
+    job.checkpoint_step = -1;
+    snprintf(job.process, sizeof job.process, "%s", processes[pi].id);
+    char *text = json_dumps(scene, JSON_COMPACT | JSON_REAL_PRECISION(17));
+    GrError err;
+    gr_error_clear(&err);
+    if (!text) {
+        grd_problem(rs, rq, 500, "internal", "Internal Server Error", NULL, "out of memory");
+        goto done;
+    }
+    if (pi == 0) {
+        job.scene = gr_scene_expand_json(text, strlen(text), &err);
+        if (!job.scene) {
+            snprintf(pointer, sizeof pointer, "#/inputs/scene%s", err.path);
+            bad_input(rs, rq, pointer, err.message[0] ? err.message : "invalid scene");
+            free(text);
+            goto done;
+        }
+        if (check_scene(rq, job.scene, pointer, sizeof pointer, why, sizeof why) != 0) {
+            bad_input(rs, rq, pointer, why);
+            free(text);
+            grd_job_free(&job);
+            goto done;
+        }
+    } else {
+        if (read_overweights(inputs, pointer, sizeof pointer, why, sizeof why) != 0) {
+            bad_input(rs, rq, pointer, why);
+            free(text);
+            goto done;
+        }
+        job.scene = grd_sweep_parent_scene(scene, &err);
+        job.overweights = json_dumps(json_object_get(inputs, "overweights"), JSON_COMPACT);
+        if (!job.scene || !job.overweights ||
+            check_scene(rq, job.scene, pointer, sizeof pointer, why, sizeof why) != 0) {
+            if (!job.scene || !job.overweights) {
+                snprintf(pointer, sizeof pointer, "#/inputs/scene%s", err.path);
+                snprintf(why, sizeof why, "%s", err.message);
+            }
+            bad_input(rs, rq, pointer, why);
+            free(text);
+            grd_job_free(&job);
+            goto done;
+        }
+        /* Every child scene must validate now, not when the packing is ready. A
+         * nominal packing (solid fraction 0.6) stands in for the real one. */
+        json_t *ws = json_object_get(inputs, "overweights");
+        size_t i;
+        json_t *w;
+        json_array_foreach(ws, i, w)
+        {
+            GrError e2;
+            gr_error_clear(&e2);
+            char *child = grd_sweep_child_scene(scene, json_number_value(w), 1.0, 1.0, &e2);
+            int ok = child && check_scene(rq, child, pointer, sizeof pointer, why, sizeof why) == 0;
+            if (!child) {
+                snprintf(pointer, sizeof pointer, "#/inputs/scene%s", e2.path);
+                snprintf(why, sizeof why, "with overweight %g: %s", json_number_value(w),
+                         e2.message);
+            }
+            free(child);
+            if (!ok) {
+                bad_input(rs, rq, pointer, why);
+                free(text);
+                grd_job_free(&job);
+                goto done;
+            }
+        }
+    }
+    free(text);
+    if (grd_id_new(job.id) != 0 || grd_store_insert(rq->app->store, &job) != 0) {
+        grd_job_free(&job);
+        grd_problem(rs, rq, 503, "store-unavailable", "Service Unavailable", NULL,
+                    "the job could not be stored; try again");
+        goto done;
+    }
+    grd_queue_notify(rq->app);
+    GrdJob stored;
+    if (grd_store_get(rq->app->store, job.id, &stored) == 1) {
+        grd_json(rs, 201, grd_status_info(rq->app, &stored));
+        grd_job_free(&stored);
+    } else {
+        grd_json(rs, 201, grd_status_info(rq->app, &job));
+    }
+    snprintf(rs->location, sizeof rs->location, "/jobs/%s", job.id);
+    grd_job_free(&job);
+done:
+    json_decref(doc);
+}
+
+int grd_route_processes(const GrdRequest *rq, GrdResponse *rs)
+{
+    const char *p = rq->path;
+    int is_get = strcmp(rq->method, "GET") == 0 || strcmp(rq->method, "HEAD") == 0;
+    if (strcmp(p, "/processes") == 0) {
+        if (!is_get) {
+            grd_method_not_allowed(rq, rs, "GET, HEAD");
+            return 1;
+        }
+        json_t *list = json_array();
+        for (int i = 0; i < 2; i++) {
+            json_array_append_new(list, summary(i));
+        }
+        grd_json(rs, 200,
+                 json_pack("{s:o,s:[{s:s,s:s,s:s}]}", "processes", list, "links", "href",
+                           "/processes", "rel", "self", "type", "application/json"));
+        return 1;
+    }
+    if (strncmp(p, "/processes/", 11) != 0) {
+        return 0;
+    }
+    char id[64];
+    const char *rest = p + 11;
+    const char *slash = strchr(rest, '/');
+    size_t n = slash ? (size_t)(slash - rest) : strlen(rest);
+    if (n >= sizeof id) {
+        n = sizeof id - 1;
+    }
+    memcpy(id, rest, n);
+    id[n] = '\0';
+    int pi = process_index(id);
+    if (pi < 0) {
+        grd_problem(rs, rq, 404, "no-such-process", "No such process", NULL,
+                    "there is no process '%s' (see /processes)", id);
+        return 1;
+    }
+    if (!slash) {
+        if (!is_get) {
+            grd_method_not_allowed(rq, rs, "GET, HEAD");
+            return 1;
+        }
+        grd_json(rs, 200, description(pi));
+        return 1;
+    }
+    if (strcmp(slash, "/execution") != 0) {
+        grd_problem(rs, rq, 404, "not-found", "Not Found", NULL, "no resource at %s", p);
+        return 1;
+    }
+    if (strcmp(rq->method, "POST") != 0) {
+        grd_method_not_allowed(rq, rs, "POST");
+        return 1;
+    }
+    if (atomic_load(&rq->app->stopping)) {
+        grd_problem(rs, rq, 503, "shutting-down", "Service Unavailable", NULL,
+                    "the server is shutting down");
+        rs->retry_after = 5;
+        return 1;
+    }
+    execute(rq, rs, pi);
+    return 1;
+}

@@ -1,0 +1,219 @@
+/* /jobs/{jobID}/results and its sub-resources, served from the job's HDF5
+ * result file through the result views (granary/result_view.h).
+ *
+ * Reading a running job: the worker's writer holds "result.h5.part" open in
+ * this same process. The view opens it read-only with file locking off; HDF5
+ * then shares the writer's open file (one library, one process, its global lock
+ * serialising the calls), so a view sees what the writer has written, and never
+ * a torn record. The finished file is served as it is. */
+#include <fcntl.h>
+#include <limits.h>
+#include <microhttpd.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "granary/result_view.h"
+#include "http.h"
+
+typedef struct QueryCtx {
+    GrViewQuery q;
+    GrError err;
+    int failed;
+    int csv;
+} QueryCtx;
+
+static int apply_query(void *cls, int kind, const char *key, const char *value)
+{
+    QueryCtx *c = cls;
+    (void)kind;
+    if (c->failed) {
+        return 0;
+    }
+    if (strcmp(key, "format") == 0) {
+        if (value && strcmp(value, "csv") == 0) {
+            c->csv = 1;
+        } else if (value && strcmp(value, "json") != 0) {
+            gr_error_set(&c->err, GR_ERR_INVALID, "/query/format", "format must be json or csv");
+            c->failed = 1;
+        }
+        return 1;
+    }
+    if (strcmp(key, "f") == 0) {
+        return 1;
+    }
+    if (gr_view_query_set(&c->q, key, value ? value : "", &c->err) != GR_OK) {
+        c->failed = 1;
+    }
+    return 1;
+}
+
+static enum MHD_Result query_iter(void *cls, enum MHD_ValueKind kind, const char *key,
+                                  const char *value)
+{
+    return apply_query(cls, (int)kind, key, value) ? MHD_YES : MHD_NO;
+}
+
+static void view_error(const GrdRequest *rq, GrdResponse *rs, const GrError *err)
+{
+    char pointer[300];
+    switch (err->code) {
+    case GR_ERR_INVALID:
+        snprintf(pointer, sizeof pointer, "#%s", err->path);
+        grd_problem(rs, rq, 400, "invalid-parameter", "Invalid parameter", pointer, "%s",
+                    err->message);
+        break;
+    case GR_ERR_NOMEM:
+        grd_problem(rs, rq, 500, "internal", "Internal Server Error", NULL, "%s", err->message);
+        break;
+    default:
+        grd_problem(rs, rq, 503, "result-unavailable", "Result not readable now", NULL,
+                    "the result file cannot be read at the moment: %s", err->message);
+        rs->retry_after = 2;
+        break;
+    }
+}
+
+static void not_ready(const GrdRequest *rq, GrdResponse *rs, const GrdJob *job)
+{
+    grd_problem(rs, rq, 404, "result-not-ready", "Result not ready", NULL,
+                "job %s is %s and has no result %s", job->id, job->status,
+                strcmp(job->status, "failed") == 0 ? "(it failed)" : "yet");
+    if (strcmp(job->status, "accepted") == 0 || strcmp(job->status, "running") == 0) {
+        rs->retry_after = 2;
+    }
+}
+
+static void serve_file(const GrdRequest *rq, GrdResponse *rs, const GrdJob *job, const char *path)
+{
+    int fd = strcmp(job->status, "successful") == 0 ? open(path, O_RDONLY | O_CLOEXEC) : -1;
+    struct stat st;
+    if (fd < 0 || fstat(fd, &st) != 0) {
+        if (fd >= 0) {
+            close(fd);
+        }
+        not_ready(rq, rs, job);
+        return;
+    }
+    rs->status = 200;
+    rs->fd = fd;
+    rs->len = (size_t)st.st_size;
+    rs->content_type = "application/x-hdf5";
+    rs->disposition = "attachment; filename=\"result.h5\"";
+}
+
+static json_t *results_doc(const char *id, json_t *summary)
+{
+    json_t *links = json_array();
+    char href[160];
+    for (int r = 0; r < GR_VIEW_COUNT; r++) {
+        const char *name = gr_view_resource_name((GrViewResource)r);
+        snprintf(href, sizeof href, "/jobs/%s/results/%s", id, name);
+        json_array_append_new(links, json_pack("{s:s,s:s,s:s,s:s}", "href", href, "rel", "item",
+                                               "type", "application/json", "title", name));
+    }
+    snprintf(href, sizeof href, "/jobs/%s/results/file", id);
+    json_array_append_new(links, json_pack("{s:s,s:s,s:s,s:s}", "href", href, "rel", "enclosure",
+                                           "type", "application/x-hdf5", "title", "file"));
+    return json_pack("{s:o,s:o}", "links", links, "summary", summary);
+}
+
+int grd_route_results(const GrdRequest *rq, GrdResponse *rs)
+{
+    const char *p = rq->path;
+    if (strncmp(p, "/jobs/", 6) != 0) {
+        return 0;
+    }
+    const char *id0 = p + 6;
+    const char *slash = strchr(id0, '/');
+    if (!slash || strncmp(slash, "/results", 8) != 0 || (slash[8] != '\0' && slash[8] != '/')) {
+        return 0;
+    }
+    char id[64];
+    size_t n = (size_t)(slash - id0);
+    snprintf(id, sizeof id, "%.*s", (int)(n < sizeof id ? n : sizeof id - 1), id0);
+    const char *sub = slash[8] == '/' ? slash + 9 : NULL;
+    if (strcmp(rq->method, "GET") != 0 && strcmp(rq->method, "HEAD") != 0) {
+        grd_method_not_allowed(rq, rs, "GET, HEAD");
+        return 1;
+    }
+    GrdJob job;
+    if (!grd_load_job(rq, rs, id, &job)) {
+        return 1;
+    }
+    char path[PATH_MAX];
+    if (grd_job_path(path, sizeof path, rq->app->cfg.data_dir, job.id, "result.h5") != 0) {
+        grd_job_free(&job);
+        grd_problem(rs, rq, 500, "internal", "Internal Server Error", NULL, "path too long");
+        return 1;
+    }
+    int resource = -1;
+    if (sub && strcmp(sub, "file") == 0) {
+        serve_file(rq, rs, &job, path);
+        grd_job_free(&job);
+        return 1;
+    }
+    if (sub && (resource = gr_view_resource_from_name(sub)) < 0) {
+        grd_problem(rs, rq, 404, "not-found", "Not Found", NULL,
+                    "no result sub-resource '%.64s' (see /jobs/%s/results)", sub, job.id);
+        grd_job_free(&job);
+        return 1;
+    }
+    int readable = strcmp(job.status, "successful") == 0 || strcmp(job.status, "running") == 0;
+    char part[PATH_MAX + 8];
+    snprintf(part, sizeof part, "%s.part", path);
+    if (!readable || (!grd_file_exists(path) && !grd_file_exists(part))) {
+        not_ready(rq, rs, &job);
+        grd_job_free(&job);
+        return 1;
+    }
+    QueryCtx qc;
+    memset(&qc, 0, sizeof qc);
+    qc.q = gr_view_query_default();
+    gr_error_clear(&qc.err);
+    MHD_get_connection_values(rq->conn, MHD_GET_ARGUMENT_KIND, query_iter, &qc);
+    if (qc.failed) {
+        view_error(rq, rs, &qc.err);
+        grd_job_free(&job);
+        return 1;
+    }
+    GrError err;
+    gr_error_clear(&err);
+    GrResultView *v = gr_view_open(path, &err);
+    if (!v) {
+        if (grd_file_exists(path) || grd_file_exists(part)) {
+            view_error(rq, rs, &err);
+        } else {
+            not_ready(rq, rs, &job);
+        }
+        grd_job_free(&job);
+        return 1;
+    }
+    json_t *doc = NULL;
+    if (!sub) {
+        json_t *summary = gr_view_summary(v, &err);
+        if (summary) {
+            doc = results_doc(job.id, summary);
+        }
+    } else {
+        doc = gr_view_get(v, (GrViewResource)resource, &qc.q, &err);
+    }
+    gr_view_close(v);
+    if (!doc) {
+        view_error(rq, rs, &err);
+    } else if (qc.csv && sub) {
+        char *csv = gr_view_csv((GrViewResource)resource, doc, &err);
+        json_decref(doc);
+        if (!csv) {
+            view_error(rq, rs, &err);
+        } else {
+            grd_text(rs, 200, "text/csv; charset=utf-8", csv, strlen(csv));
+        }
+    } else {
+        grd_json(rs, 200, doc);
+    }
+    grd_job_free(&job);
+    return 1;
+}

@@ -1,0 +1,97 @@
+/* statusInfo: the database row, the running worker's live numbers on top (they
+ * are fresher than the rate-limited row), links to results and to a sweep's
+ * parent and children. */
+#include "status.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+static json_t *str_or_null(const char *s)
+{
+    return s && *s ? json_string(s) : json_null();
+}
+
+static json_t *num_or_null(double v)
+{
+    return isfinite(v) ? json_real(v) : json_null();
+}
+
+static json_t *link(const char *href, const char *rel, const char *title)
+{
+    return json_pack("{s:s,s:s,s:s,s:s}", "href", href, "rel", rel, "type", "application/json",
+                     "title", title);
+}
+
+json_t *grd_status_info(GrdApp *app, const GrdJob *job)
+{
+    GrdProgress live = job->live;
+    long lv = 0;
+    int running = strcmp(job->status, "running") == 0;
+    if (running) {
+        grd_queue_live(app, job->id, &live, &lv);
+    }
+    int terminal = !running && strcmp(job->status, "accepted") != 0;
+    double progress = strcmp(job->status, "successful") == 0 ? 100.0 : live.progress;
+
+    char href[128];
+    json_t *links = json_array();
+    snprintf(href, sizeof href, "/jobs/%s", job->id);
+    json_array_append_new(links, link(href, "self", "this job"));
+    if (strcmp(job->status, "successful") == 0 || running) {
+        snprintf(href, sizeof href, "/jobs/%s/results", job->id);
+        json_array_append_new(
+            links, link(href, "http://www.opengis.net/def/rel/ogc/1.0/results", "results"));
+    }
+    if (job->parent[0]) {
+        snprintf(href, sizeof href, "/jobs/%s", job->parent);
+        json_array_append_new(links, link(href, "up", "the sweep this job belongs to"));
+    }
+
+    json_t *children = json_null();
+    if (strcmp(job->process, "silo-sweep") == 0 && !job->parent[0]) {
+        GrdJob *kids = NULL;
+        int n = 0;
+        children = json_array();
+        if (grd_store_children(app->store, job->id, &kids, &n) == 0) {
+            for (int i = 0; i < n; i++) {
+                json_array_append_new(
+                    children, json_pack("{s:s,s:o,s:s}", "jobID", kids[i].id, "overweight",
+                                        num_or_null(kids[i].overweight), "status", kids[i].status));
+                snprintf(href, sizeof href, "/jobs/%s", kids[i].id);
+                json_array_append_new(links, link(href, "child", "a job of this sweep"));
+            }
+        }
+        grd_jobs_free(kids, n);
+    }
+
+    json_t *g =
+        json_pack("{s:s,s:i,s:i,s:I,s:f,s:I,s:I,s:f,s:o,s:o,s:o,s:o,s:o}", "stage", live.stage,
+                  "stage_index", live.stage_index, "nstages", live.nstages, "step",
+                  (json_int_t)live.step, "sim_time", live.sim_time, "grains",
+                  (json_int_t)live.grains, "grains_in_silo", (json_int_t)live.grains_in_silo,
+                  "particle_steps_per_s", running ? live.particle_steps_per_s : 0.0, "eta_s",
+                  (running && live.eta_s >= 0) ? json_real(live.eta_s) : json_null(), "error",
+                  str_or_null(job->error), "parent", str_or_null(job->parent), "children", children,
+                  "overweight", num_or_null(job->overweight));
+    if (g && job->checkpoint_step >= 0) {
+        json_object_set_new(g, "checkpoint_step", json_integer(job->checkpoint_step));
+    }
+    json_t *doc = json_pack(
+        "{s:s,s:s,s:s,s:s,s:s,s:s,s:o,s:o,s:s,s:f,s:o,s:o}", "jobID", job->id, "processID",
+        job->process, "type", "process", "status", job->status, "message", job->message, "created",
+        job->created, "started", str_or_null(job->started), "finished",
+        terminal ? str_or_null(job->finished) : json_null(), "updated", job->updated, "progress",
+        progress, "links", links, "granary", g ? g : json_null());
+    return doc;
+}
+
+void grd_etag_of(const char *body, size_t len, char out[64])
+{
+    unsigned long long h = 1469598103934665603ULL;
+    for (size_t i = 0; i < len; i++) {
+        h ^= (unsigned char)body[i];
+        h *= 1099511628211ULL;
+    }
+    snprintf(out, 64, "\"%016llx\"", h);
+}

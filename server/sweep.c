@@ -1,0 +1,135 @@
+/* Scenes of a sweep. The parent fills and settles once; each child continues
+ * from that packing with its own overweight. Only the parts the engine allows
+ * to differ after the saved stage change between them: the piston mass and
+ * the stages from the piston on. */
+#include "sweep.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "granary/scene_json.h"
+
+static char *dump(const json_t *doc, GrError *err)
+{
+    char *s = json_dumps(doc, JSON_COMPACT);
+    if (!s) {
+        gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot serialise the scene");
+    }
+    return s;
+}
+
+char *grd_sweep_parent_scene(const json_t *scene, GrError *err)
+{
+    json_t *copy = json_deep_copy(scene);
+    if (!copy) {
+        gr_error_set(err, GR_ERR_NOMEM, NULL, "out of memory");
+        return NULL;
+    }
+    json_t *silo = json_object_get(copy, "silo");
+    if (json_is_object(silo) && json_object_set_new(silo, "overweight", json_real(0.0)) != 0) {
+        json_decref(copy);
+        gr_error_set(err, GR_ERR_NOMEM, NULL, "out of memory");
+        return NULL;
+    }
+    char *s = dump(copy, err);
+    json_decref(copy);
+    return s;
+}
+
+char *grd_sweep_child_scene(const json_t *scene, double w, double silo_radius, double bulk_density,
+                            GrError *err)
+{
+    json_t *copy = json_deep_copy(scene);
+    if (!copy) {
+        gr_error_set(err, GR_ERR_NOMEM, NULL, "out of memory");
+        return NULL;
+    }
+    int bad = 0;
+    json_t *silo = json_object_get(copy, "silo");
+    if (json_is_object(silo)) {
+        bad = json_object_set_new(silo, "overweight", json_real(w)) != 0;
+    } else {
+        double w_d = 2.0 * M_PI * silo_radius * silo_radius * silo_radius * bulk_density;
+        size_t i;
+        json_t *wall;
+        int pistons = 0;
+        json_array_foreach(json_object_get(copy, "walls"), i, wall)
+        {
+            const char *type = json_string_value(json_object_get(wall, "type"));
+            if (type && strcmp(type, "piston") == 0) {
+                bad |= json_object_set_new(wall, "mass", json_real(w * w_d)) != 0;
+                pistons++;
+            }
+        }
+        if (pistons == 0) {
+            json_decref(copy);
+            gr_error_set(err, GR_ERR_INVALID, "/walls",
+                         "a sweep over the general form needs a piston wall");
+            return NULL;
+        }
+    }
+    char *text = bad ? NULL : dump(copy, err);
+    json_decref(copy);
+    if (!text) {
+        if (bad) {
+            gr_error_set(err, GR_ERR_NOMEM, NULL, "out of memory");
+        }
+        return NULL;
+    }
+    char *expanded = gr_scene_expand_json(text, strlen(text), err);
+    free(text);
+    return expanded;
+}
+
+int grd_sweep_children(const GrdJob *parent, const GrPackingInfo *packing, const GrSiloInfo *silo,
+                       GrdJob **kids, int *n, GrError *err)
+{
+    *kids = NULL;
+    *n = 0;
+    json_error_t je;
+    json_t *scene = json_loads(parent->scene, JSON_REJECT_DUPLICATES, &je);
+    json_t *ws = parent->overweights ? json_loads(parent->overweights, 0, &je) : NULL;
+    if (!scene || !json_is_array(ws) || json_array_size(ws) == 0) {
+        json_decref(scene);
+        json_decref(ws);
+        gr_error_set(err, GR_ERR_INVALID, NULL, "the stored sweep is unreadable");
+        return -1;
+    }
+    size_t count = json_array_size(ws);
+    GrdJob *k = calloc(count, sizeof *k);
+    if (!k) {
+        json_decref(scene);
+        json_decref(ws);
+        gr_error_set(err, GR_ERR_NOMEM, NULL, "out of memory");
+        return -1;
+    }
+    int rc = 0;
+    for (size_t i = 0; i < count && rc == 0; i++) {
+        double w = json_number_value(json_array_get(ws, i));
+        GrdJob *c = &k[i];
+        c->scene = grd_sweep_child_scene(scene, w, silo->silo_radius, packing->bulk_density, err);
+        if (!c->scene || grd_id_new(c->id) != 0) {
+            rc = -1;
+            break;
+        }
+        strcpy(c->process, "silo-sweep");
+        strcpy(c->parent, parent->id);
+        c->priority = parent->priority;
+        c->overweight = w;
+        c->checkpoint_step = -1;
+        *n = (int)i + 1;
+    }
+    json_decref(scene);
+    json_decref(ws);
+    if (rc != 0) {
+        for (size_t i = 0; i < count; i++) {
+            grd_job_free(&k[i]);
+        }
+        free(k);
+        *n = 0;
+        return -1;
+    }
+    *kids = k;
+    return 0;
+}

@@ -1,0 +1,26 @@
+/* Sweeps over the piston overweight W/W_D: the parent's scene (overweight 0)
+ * and the children's scenes built from one submitted scene. */
+#ifndef GRD_SWEEP_H
+#define GRD_SWEEP_H
+
+#include <jansson.h>
+
+#include "granary/error.h"
+#include "granary/sim.h"
+#include "store.h"
+
+/* The scene a sweep parent runs: the silo shorthand with overweight 0, or the
+ * general form unchanged. malloc'd compact JSON, NULL with err set. */
+char *grd_sweep_parent_scene(const json_t *scene, GrError *err);
+
+/* The scene of one child (general form, expanded). For the shorthand, its
+ * "overweight" is set to w; for the general form, every piston wall's mass is
+ * w W_D with W_D = 2 pi Rs^3 rho_b of the packing. malloc'd, NULL with err set. */
+char *grd_sweep_child_scene(const json_t *scene, double w, double silo_radius, double bulk_density,
+                            GrError *err);
+
+/* The child jobs of a finished parent (ids fresh, accepted). 0 on success. */
+int grd_sweep_children(const GrdJob *parent, const GrPackingInfo *packing, const GrSiloInfo *silo,
+                       GrdJob **kids, int *n, GrError *err);
+
+#endif

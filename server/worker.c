@@ -1,0 +1,474 @@
+/* Running one job: build or restore the simulation, run it with an observer that
+ * feeds the result writer, reports progress, writes checkpoints and obeys
+ * dismiss and shutdown requests; then record the outcome.
+ *
+ * Crash safety: in on_sync (the engine's canonical points) at most every
+ * cfg.checkpoint_s wall seconds, the result writer is flushed first and the
+ * state saved next (atomically, by gr_state_write), so the result file always
+ * holds at least every record up to the checkpoint. A resumed run restores the
+ * state and asks the writer to drop the records after the restored step (taken
+ * from the restored simulation itself, so the database and the checkpoint file
+ * can never disagree about it).
+ *
+ * Shutdown: the job stops at its next sync point after writing a checkpoint
+ * (or, if none comes within a few seconds, at its next callback with the
+ * previous checkpoint), its row stays `running`, and the next daemon resumes it.
+ * The result writer has no "close and keep" call, so the .part file is parked
+ * under another name before gr_result_abort() deletes it, then put back.
+ *
+ * Sweeps: the parent runs the scene with overweight 0 until the stage after the
+ * last settle (the piston or plug stage), saves that packing, and enqueues one
+ * child per overweight, restored from it. */
+#include <limits.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <jansson.h>
+
+#include "app.h"
+#include "granary/result_file.h"
+#include "granary/scene_json.h"
+#include "granary/sim.h"
+#include "granary/state_file.h"
+#include "sweep.h"
+
+enum { STOP_NONE, STOP_DISMISS, STOP_SHUTDOWN, STOP_PACKING };
+
+typedef struct JobRun {
+    GrdApp *app;
+    GrdSlot *slot;
+    GrdJob *job;
+    GrSim *sim;
+    GrResultWriter *writer;
+    GrObserver wobs; /* the writer's observer, forwarded to */
+    double last_ckpt, last_db, stop_seen;
+    int sweep_target; /* stage index where a sweep parent stops, -1 otherwise */
+    int stop;
+    GrPackingInfo packing;
+    GrSiloInfo silo;
+    char dir[PATH_MAX], result[PATH_MAX], part[PATH_MAX], ckpt[PATH_MAX], packing_path[PATH_MAX];
+} JobRun;
+
+/* Non-zero when the run must stop now. */
+static int must_stop(JobRun *r)
+{
+    pthread_mutex_lock(&r->slot->lock);
+    int dismiss = r->slot->dismiss;
+    pthread_mutex_unlock(&r->slot->lock);
+    if (dismiss) {
+        r->stop = STOP_DISMISS;
+        return 1;
+    }
+    if (atomic_load(&r->app->stopping)) {
+        double now = grd_now_s();
+        if (r->stop_seen == 0) {
+            r->stop_seen = now;
+        }
+        /* Wait a little for a sync point (and a fresh checkpoint), not forever. */
+        if (now - r->stop_seen > 5.0) {
+            r->stop = STOP_SHUTDOWN;
+            return 1;
+        }
+    }
+    return 0;
+}
+
+static int write_checkpoint(JobRun *r, GrSim *sim)
+{
+    GrError err;
+    gr_error_clear(&err);
+    if (r->writer && gr_result_flush(r->writer, &err) != GR_OK) {
+        fprintf(stderr, "granaryd: job %s: result flush before checkpoint failed: %s\n", r->job->id,
+                err.message);
+        return -1;
+    }
+    GrState st;
+    memset(&st, 0, sizeof st);
+    if (gr_sim_save(sim, &st, &err) != GR_OK) {
+        fprintf(stderr, "granaryd: job %s: saving the state failed: %s\n", r->job->id, err.message);
+        return -1;
+    }
+    GrStatus s = gr_state_write(r->ckpt, &st, r->job->scene, &err);
+    gr_state_free(&st);
+    if (s != GR_OK) {
+        fprintf(stderr, "granaryd: job %s: checkpoint failed: %s\n", r->job->id, err.message);
+        return -1;
+    }
+    grd_store_set_checkpoint(r->app->store, r->job->id, gr_sim_step_count(sim));
+    r->last_ckpt = grd_now_s();
+    return 0;
+}
+
+static int save_packing(JobRun *r, GrSim *sim, GrError *err)
+{
+    GrState st;
+    memset(&st, 0, sizeof st);
+    if (gr_sim_save(sim, &st, err) != GR_OK) {
+        return 1;
+    }
+    GrStatus s = gr_state_write(r->packing_path, &st, r->job->scene, err);
+    gr_state_free(&st);
+    if (s != GR_OK) {
+        return 1;
+    }
+    r->packing = gr_sim_packing_info(sim);
+    r->silo = gr_sim_silo_info(sim);
+    r->stop = STOP_PACKING;
+    return 1;
+}
+
+static int on_sync(void *user, GrSim *sim, GrError *err)
+{
+    JobRun *r = user;
+    if (r->sweep_target >= 0 && gr_sim_stage(sim) >= r->sweep_target) {
+        return save_packing(r, sim, err);
+    }
+    if (atomic_load(&r->app->stopping)) {
+        write_checkpoint(r, sim);
+        r->stop = STOP_SHUTDOWN;
+        return 1;
+    }
+    if (must_stop(r)) {
+        return 1;
+    }
+    if (grd_now_s() - r->last_ckpt >= r->app->cfg.checkpoint_s) {
+        write_checkpoint(r, sim);
+    }
+    return 0;
+}
+
+static int on_event(void *user, const GrStageEvent *ev, GrError *err)
+{
+    JobRun *r = user;
+    if (r->wobs.on_event && r->wobs.on_event(r->wobs.user, ev, err)) {
+        return 1;
+    }
+    return must_stop(r);
+}
+
+static int on_series(void *user, const GrSeriesRecord *rec, GrError *err)
+{
+    JobRun *r = user;
+    if (r->wobs.on_series && r->wobs.on_series(r->wobs.user, rec, err)) {
+        return 1;
+    }
+    return must_stop(r);
+}
+
+static int on_field(void *user, const GrFieldSnapshot *snap, GrError *err)
+{
+    JobRun *r = user;
+    if (r->wobs.on_field && r->wobs.on_field(r->wobs.user, snap, err)) {
+        return 1;
+    }
+    return must_stop(r);
+}
+
+static int on_particles(void *user, const GrParticleSnapshot *snap, GrError *err)
+{
+    JobRun *r = user;
+    if (r->wobs.on_particles && r->wobs.on_particles(r->wobs.user, snap, err)) {
+        return 1;
+    }
+    return must_stop(r);
+}
+
+static int on_progress(void *user, const GrProgress *p, GrError *err)
+{
+    JobRun *r = user;
+    (void)err;
+    GrdProgress g;
+    memset(&g, 0, sizeof g);
+    snprintf(g.stage, sizeof g.stage, "%s", p->stage_name ? p->stage_name : "");
+    g.stage_index = p->stage;
+    g.nstages = p->nstages;
+    g.step = p->step;
+    g.sim_time = p->time;
+    g.grains = p->grains;
+    g.grains_in_silo = p->grains_in_silo;
+    g.particle_steps_per_s = p->particle_steps_per_s;
+    g.eta_s = p->eta_s;
+    double f = p->fraction < 0 ? 0 : (p->fraction > 1 ? 1 : p->fraction);
+    g.progress = 100.0 * f;
+    pthread_mutex_lock(&r->slot->lock);
+    r->slot->live = g;
+    r->slot->live_version++;
+    pthread_mutex_unlock(&r->slot->lock);
+    double now = grd_now_s();
+    if (now - r->last_db >= r->app->cfg.progress_db_s) {
+        grd_store_set_progress(r->app->store, r->job->id, &g);
+        r->last_db = now;
+    }
+    return must_stop(r);
+}
+
+/* Stage index where a sweep parent saves its packing: the stage right after the
+ * last settle before the first remove_plug. -1 when the scene has no plug. */
+static int sweep_target_stage(const GrScene *sc)
+{
+    int plug = -1;
+    for (int i = 0; i < sc->nstages; i++) {
+        if (sc->stages[i].type == GR_STAGE_REMOVE_PLUG) {
+            plug = i;
+            break;
+        }
+    }
+    if (plug < 0) {
+        return -1;
+    }
+    int target = plug;
+    for (int i = 0; i < plug; i++) {
+        if (sc->stages[i].type == GR_STAGE_SETTLE) {
+            target = i + 1;
+        }
+    }
+    return target;
+}
+
+/* Builds the simulation: from a checkpoint, from a sweep's packing, or fresh. */
+static GrSim *make_sim(JobRun *r, const GrScene *scene, const GrRunOptions *opt, int *resumed,
+                       GrError *err)
+{
+    *resumed = 0;
+    if (grd_file_exists(r->ckpt)) {
+        GrState st;
+        memset(&st, 0, sizeof st);
+        GrError e2;
+        gr_error_clear(&e2);
+        if (gr_state_read(r->ckpt, &st, &e2) == GR_OK) {
+            GrSim *sim = gr_sim_restore(scene, opt, &st, &e2);
+            gr_state_free(&st);
+            if (sim) {
+                *resumed = 1;
+                return sim;
+            }
+        }
+        fprintf(stderr, "granaryd: job %s: checkpoint unusable (%s), restarting\n", r->job->id,
+                e2.message);
+        unlink(r->ckpt);
+    }
+    if (r->job->parent[0]) {
+        char pp[PATH_MAX];
+        if (grd_job_path(pp, sizeof pp, r->app->cfg.data_dir, r->job->parent, "packing.h5") != 0) {
+            gr_error_set(err, GR_ERR_IO, NULL, "bad parent id");
+            return NULL;
+        }
+        GrState st;
+        memset(&st, 0, sizeof st);
+        if (gr_state_read(pp, &st, err) != GR_OK) {
+            return NULL;
+        }
+        GrSim *sim = gr_sim_restore(scene, opt, &st, err);
+        gr_state_free(&st);
+        return sim;
+    }
+    return gr_sim_create(scene, opt, err);
+}
+
+/* The result writer: resumed when the run resumes and the .part file is there. */
+static GrResultWriter *make_writer(JobRun *r, const GrScene *scene, int resumed, GrError *err)
+{
+    if (resumed && grd_file_exists(r->part)) {
+        GrError e2;
+        gr_error_clear(&e2);
+        GrResultWriter *w = gr_result_resume(r->result, gr_sim_step_count(r->sim), &e2);
+        if (w) {
+            return w;
+        }
+        fprintf(stderr, "granaryd: job %s: cannot resume the result file: %s\n", r->job->id,
+                e2.message);
+        return NULL; /* the caller restarts from scratch */
+    }
+    unlink(r->part);
+    return gr_result_create(r->result, scene, r->job->scene, err);
+}
+
+/* Parks the .part file so gr_result_abort() cannot delete it. */
+static void close_keeping_part(JobRun *r)
+{
+    char parked[PATH_MAX + 8];
+    GrError err;
+    gr_error_clear(&err);
+    gr_result_flush(r->writer, &err);
+    snprintf(parked, sizeof parked, "%s.keep", r->part);
+    int ok = grd_copy_file(r->part, parked) == 0;
+    gr_result_abort(r->writer);
+    r->writer = NULL;
+    if (ok && rename(parked, r->part) != 0) {
+        fprintf(stderr, "granaryd: job %s: cannot keep the result file\n", r->job->id);
+    }
+}
+
+static void set_final(JobRun *r, const char *status, const char *message, const char *error)
+{
+    pthread_mutex_lock(&r->slot->lock);
+    int dismissed = r->slot->dismiss;
+    if (!dismissed && status) {
+        grd_store_finish(r->app->store, r->job->id, status, message, error);
+    }
+    r->slot->busy = 0;
+    r->slot->id[0] = '\0';
+    pthread_mutex_unlock(&r->slot->lock);
+    if (dismissed) {
+        if (r->writer) {
+            gr_result_abort(r->writer);
+            r->writer = NULL;
+        }
+        grd_remove_dir(r->dir);
+    }
+}
+
+static void finish_sweep(JobRun *r)
+{
+    GrdJob *kids = NULL;
+    int n = 0;
+    char msg[512];
+    GrError err;
+    gr_error_clear(&err);
+    if (grd_sweep_children(r->job, &r->packing, &r->silo, &kids, &n, &err) != 0) {
+        set_final(r, "failed", "the sweep's child scenes could not be built", err.message);
+        return;
+    }
+    snprintf(msg, sizeof msg, "packing of %ld grains ready; %d child jobs queued",
+             r->packing.grains, n);
+    pthread_mutex_lock(&r->slot->lock);
+    int dismissed = r->slot->dismiss;
+    int rc = dismissed ? 0 : grd_store_finish_sweep(r->app->store, r->job->id, kids, n, msg);
+    r->slot->busy = 0;
+    r->slot->id[0] = '\0';
+    pthread_mutex_unlock(&r->slot->lock);
+    grd_jobs_free(kids, n);
+    if (dismissed) {
+        grd_remove_dir(r->dir);
+    } else if (rc != 0) {
+        grd_store_finish(r->app->store, r->job->id, "failed", "cannot queue the children",
+                         "database error while queueing the sweep's children");
+    } else {
+        for (int i = 0; i < n; i++) {
+            grd_queue_notify(r->app);
+        }
+    }
+}
+
+void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
+{
+    JobRun run, *r = &run;
+    memset(r, 0, sizeof *r);
+    r->app = app;
+    r->slot = slot;
+    r->job = job;
+    r->sweep_target = -1;
+    r->last_ckpt = r->last_db = grd_now_s();
+    const char *dd = app->cfg.data_dir;
+    if (grd_job_path(r->dir, sizeof r->dir, dd, job->id, NULL) != 0 ||
+        grd_job_path(r->result, sizeof r->result, dd, job->id, "result.h5") != 0 ||
+        grd_job_path(r->part, sizeof r->part, dd, job->id, "result.h5.part") != 0 ||
+        grd_job_path(r->ckpt, sizeof r->ckpt, dd, job->id, "checkpoint.h5") != 0 ||
+        grd_job_path(r->packing_path, sizeof r->packing_path, dd, job->id, "packing.h5") != 0 ||
+        grd_mkdirs(r->dir) != 0) {
+        set_final(r, "failed", "cannot create the job's directory", "I/O error");
+        return;
+    }
+    int is_parent = strcmp(job->process, "silo-sweep") == 0 && !job->parent[0];
+
+    GrError err;
+    gr_error_clear(&err);
+    GrScene scene;
+    memset(&scene, 0, sizeof scene);
+    if (gr_scene_parse(job->scene, strlen(job->scene), &scene, &err) != GR_OK) {
+        set_final(r, "failed", "the stored scene no longer validates", err.message);
+        return;
+    }
+    if (is_parent) {
+        r->sweep_target = sweep_target_stage(&scene);
+        if (r->sweep_target < 0) {
+            gr_scene_free(&scene);
+            set_final(r, "failed", "a sweep needs a scene with a remove_plug stage",
+                      "no remove_plug stage");
+            return;
+        }
+    }
+    GrRunOptions opt = {.threads = app->cfg.threads};
+    int resumed = 0;
+    r->sim = make_sim(r, &scene, &opt, &resumed, &err);
+    if (!r->sim) {
+        gr_scene_free(&scene);
+        set_final(r, "failed", "the simulation could not be set up", err.message);
+        return;
+    }
+    if (!is_parent) {
+        r->writer = make_writer(r, &scene, resumed, &err);
+        if (!r->writer && resumed) {
+            /* The result file is gone or broken: the run starts over. */
+            gr_sim_free(r->sim);
+            unlink(r->ckpt);
+            unlink(r->part);
+            r->sim = make_sim(r, &scene, &opt, &resumed, &err);
+            r->writer = r->sim ? make_writer(r, &scene, 0, &err) : NULL;
+        }
+        if (!r->writer) {
+            if (r->sim) {
+                gr_sim_free(r->sim);
+            }
+            gr_scene_free(&scene);
+            set_final(r, "failed", "the result file could not be created", err.message);
+            return;
+        }
+        r->wobs = gr_result_observer(r->writer);
+    }
+    if (resumed) {
+        fprintf(stderr, "granaryd: job %s resumed at step %ld\n", job->id,
+                gr_sim_step_count(r->sim));
+    }
+
+    GrObserver obs = {.user = r,
+                      .on_event = on_event,
+                      .on_series = on_series,
+                      .on_field = on_field,
+                      .on_particles = on_particles,
+                      .on_progress = on_progress,
+                      .on_sync = on_sync,
+                      .progress_interval_s = 0.5};
+    gr_error_clear(&err);
+    GrStatus rc = gr_sim_run(r->sim, &obs, &err);
+    gr_sim_free(r->sim);
+    r->sim = NULL;
+    gr_scene_free(&scene);
+
+    if (r->stop == STOP_PACKING) {
+        finish_sweep(r);
+    } else if (r->stop == STOP_SHUTDOWN) {
+        if (r->writer) {
+            close_keeping_part(r);
+        }
+        pthread_mutex_lock(&slot->lock);
+        slot->busy = 0;
+        slot->id[0] = '\0';
+        pthread_mutex_unlock(&slot->lock);
+    } else if (r->stop == STOP_DISMISS) {
+        set_final(r, NULL, NULL, NULL);
+    } else if (rc == GR_OK && is_parent) {
+        set_final(r, "failed", "the run ended before the packing stage", "no packing saved");
+    } else if (rc == GR_OK) {
+        if (gr_result_finish(r->writer, &err) == GR_OK) {
+            r->writer = NULL;
+            unlink(r->ckpt);
+            set_final(r, "successful", "finished", NULL);
+        } else {
+            r->writer = NULL;
+            set_final(r, "failed", "writing the result failed", err.message);
+        }
+    } else {
+        char msg[512];
+        snprintf(msg, sizeof msg, "the engine stopped: %s", gr_status_name(rc));
+        if (r->writer) {
+            gr_result_abort(r->writer);
+            r->writer = NULL;
+        }
+        unlink(r->ckpt);
+        set_final(r, "failed", msg, err.message[0] ? err.message : gr_status_name(rc));
+    }
+}
