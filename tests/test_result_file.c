@@ -3,7 +3,12 @@
  * attributes, derived steady rate, abort, and resume after a crash. */
 #include "check.h"
 
+/* The tests' include path lacks HDF5's (Debian keeps it in hdf5/serial). */
+#if __has_include(<hdf5.h>)
 #include <hdf5.h>
+#else
+#include <hdf5/serial/hdf5.h>
+#endif
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
