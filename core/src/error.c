@@ -26,14 +26,22 @@ void gr_error_clear(GrError *err)
 const char *gr_status_name(GrStatus code)
 {
     switch (code) {
-    case GR_OK: return "ok";
-    case GR_ERR_INVALID: return "invalid";
-    case GR_ERR_NOMEM: return "out-of-memory";
-    case GR_ERR_UNSTABLE: return "unstable";
-    case GR_ERR_STAGE: return "stage-timeout";
-    case GR_ERR_INTERRUPTED: return "interrupted";
-    case GR_ERR_IO: return "io";
-    case GR_ERR_MISMATCH: return "mismatch";
+    case GR_OK:
+        return "ok";
+    case GR_ERR_INVALID:
+        return "invalid";
+    case GR_ERR_NOMEM:
+        return "out-of-memory";
+    case GR_ERR_UNSTABLE:
+        return "unstable";
+    case GR_ERR_STAGE:
+        return "stage-timeout";
+    case GR_ERR_INTERRUPTED:
+        return "interrupted";
+    case GR_ERR_IO:
+        return "io";
+    case GR_ERR_MISMATCH:
+        return "mismatch";
     }
     return "unknown";
 }

@@ -713,7 +713,7 @@ static GrStatus check_outputs_numerics(const GrScene *s, GrError *err)
         return invalid(err, "/outputs/series_interval", "must be finite and >= 0 (s)");
     if (o->field_every < 0)
         return invalid(err, "/outputs/fields/every", "must be >= 0 (steps)");
-    if (!finite_pos(o->bin_size))
+    if (o->field_every > 0 && !finite_pos(o->bin_size))
         return invalid(err, "/outputs/fields/bin_size", "must be a positive finite number (m)");
     if (o->particles_every < 0)
         return invalid(err, "/outputs/particles/every", "must be >= 0 (steps)");

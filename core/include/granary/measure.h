@@ -17,8 +17,7 @@ double gr_beverloo_rate(double bulk_density, double g, double orifice_diameter,
  * samples where discharged lies between lo and hi times its final value
  * (e.g. 0.2 and 0.8 skip the start-up and the end). Returns 0 with fewer than
  * 3 samples in the range. */
-double gr_flow_steady_rate(const double *t, const double *discharged, long n, double lo,
-                           double hi);
+double gr_flow_steady_rate(const double *t, const double *discharged, long n, double lo, double hi);
 
 /* Flow rate at each sample (grains/s): slope of discharged(t) by least squares over
  * the samples within +-window/2 (one-sided at the ends). */
@@ -34,8 +33,8 @@ double gr_column_height(double grains_in_silo, double grain_volume, double solid
  * (h decreasing), the largest h below which q stays above (1 + rise) q_steady
  * for all remaining samples but the last `tail` (which an emptying silo drops).
  * Returns NaN when the flow never rises. */
-double gr_flow_onset_height(const double *h, const double *q, long n, double q_steady,
-                            double rise, long tail);
+double gr_flow_onset_height(const double *h, const double *q, long n, double q_steady, double rise,
+                            long tail);
 
 #ifdef __cplusplus
 }

@@ -16,12 +16,7 @@
 extern "C" {
 #endif
 
-enum {
-    GR_MAX_MATERIALS = 8,
-    GR_MAX_WALLS = 16,
-    GR_MAX_STAGES = 16,
-    GR_NAME_LEN = 32
-};
+enum { GR_MAX_MATERIALS = 8, GR_MAX_WALLS = 16, GR_MAX_STAGES = 16, GR_NAME_LEN = 32 };
 
 typedef struct GrMaterial {
     char name[GR_NAME_LEN];
@@ -55,22 +50,22 @@ typedef struct GrWall {
     double radius;       /* cylinder radius; piston radius (m) */
     double z_min, z_max; /* cylinder extent (m); -inf/+inf when open */
     /* base */
-    double z;               /* base plane height (m) */
-    double orifice_radius;  /* 0 for a closed base (m) */
-    int plugged;            /* 1: the orifice starts closed by a plug */
+    double z;              /* base plane height (m) */
+    double orifice_radius; /* 0 for a closed base (m) */
+    int plugged;           /* 1: the orifice starts closed by a plug */
     /* piston */
-    double mass;          /* kg */
-    int active_at_start;  /* 0: laid on the packing by a GR_STAGE_ADD_PISTON stage */
-    double z_start;       /* initial height of the lower face when active at start (m) */
+    double mass;         /* kg */
+    int active_at_start; /* 0: laid on the packing by a GR_STAGE_ADD_PISTON stage */
+    double z_start;      /* initial height of the lower face when active at start (m) */
 } GrWall;
 
 /* Pouring: random non-overlapping insertion in batches into a horizontal slab
  * inside a vertical cylinder, each batch falling under gravity. */
 typedef struct GrFill {
-    long count;              /* grains to pour; 0 = no fill */
+    long count; /* grains to pour; 0 = no fill */
     int material;
-    double diameter;         /* m */
-    double diameter_spread;  /* relative half-width of a uniform size spread, 0 = monodisperse */
+    double diameter;        /* m */
+    double diameter_spread; /* relative half-width of a uniform size spread, 0 = monodisperse */
     double center[2];
     double radius;           /* insertion cylinder radius, grain centres stay within radius - d/2 */
     double z_min;            /* lowest slab bottom (m) */
@@ -91,35 +86,35 @@ typedef struct GrGrainList {
 } GrGrainList;
 
 typedef enum GrStageType {
-    GR_STAGE_FILL,         /* pour GrScene.fill, then wait until the last batch left the slab */
-    GR_STAGE_SETTLE,       /* run until KE per grain < ke_per_grain */
-    GR_STAGE_ADD_PISTON,   /* lay the piston just above the packing (instant) */
-    GR_STAGE_REMOVE_PLUG,  /* open the orifice (instant) */
-    GR_STAGE_DISCHARGE,    /* run until grains in silo <= grains_left, a stall, or max_time */
-    GR_STAGE_RUN           /* run for max_time */
+    GR_STAGE_FILL,        /* pour GrScene.fill, then wait until the last batch left the slab */
+    GR_STAGE_SETTLE,      /* run until KE per grain < ke_per_grain */
+    GR_STAGE_ADD_PISTON,  /* lay the piston just above the packing (instant) */
+    GR_STAGE_REMOVE_PLUG, /* open the orifice (instant) */
+    GR_STAGE_DISCHARGE,   /* run until grains in silo <= grains_left, a stall, or max_time */
+    GR_STAGE_RUN          /* run for max_time */
 } GrStageType;
 
 typedef struct GrStage {
     char name[GR_NAME_LEN];
     GrStageType type;
-    double max_time;     /* s of simulated time in this stage; 0 = no limit (not for RUN) */
-    double ke_per_grain; /* J, settle threshold */
-    long grains_left;    /* discharge stops when grains in the silo <= this */
-    double stall_time;   /* s: discharge ends when no grain left the silo for this long; 0 = off */
-    int timeout_is_error;/* 1: reaching max_time before the condition fails the run */
-    int wall;            /* ADD_PISTON / REMOVE_PLUG: index of the wall acted on */
-    double gap;          /* ADD_PISTON: gap between highest grain top and piston (m) */
+    double max_time;      /* s of simulated time in this stage; 0 = no limit (not for RUN) */
+    double ke_per_grain;  /* J, settle threshold */
+    long grains_left;     /* discharge stops when grains in the silo <= this */
+    double stall_time;    /* s: discharge ends when no grain left the silo for this long; 0 = off */
+    int timeout_is_error; /* 1: reaching max_time before the condition fails the run */
+    int wall;             /* ADD_PISTON / REMOVE_PLUG: index of the wall acted on */
+    double gap;           /* ADD_PISTON: gap between highest grain top and piston (m) */
 } GrStage;
 
 typedef struct GrOutputs {
-    double series_interval; /* s between samples of the global series; 0 = every step */
-    long field_every;       /* steps between binned (r,z) snapshots during discharge; 0 = none */
-    double bin_size;        /* m, side of the (r,z) bins */
-    long particles_every;   /* steps between full particle snapshots; 0 = none */
+    double series_interval;   /* s between samples of the global series; 0 = every step */
+    long field_every;         /* steps between binned (r,z) snapshots during discharge; 0 = none */
+    double bin_size;          /* m, side of the (r,z) bins */
+    long particles_every;     /* steps between full particle snapshots; 0 = none */
     int particles_all_stages; /* 1: particle snapshots in every stage, 0: discharge only */
-    double flow_window;     /* s, window of the flow-rate derivative */
-    double beverloo_c;      /* Beverloo constant C */
-    double beverloo_k;      /* Beverloo constant k */
+    double flow_window;       /* s, window of the flow-rate derivative */
+    double beverloo_c;        /* Beverloo constant C */
+    double beverloo_k;        /* Beverloo constant k */
 } GrOutputs;
 
 typedef struct GrNumerics {
@@ -166,10 +161,10 @@ GrStatus gr_scene_check(const GrScene *scene, GrError *err);
 
 /* Time-step stability: the limit and the two time scales it comes from. */
 typedef struct GrDtLimit {
-    double rayleigh_time;  /* s, smallest grain */
-    double contact_time;   /* s, Hertz contact time at max_speed, stiffest pair */
-    double max_speed;      /* m/s used */
-    double limit;          /* s: min(rayleigh_fraction * t_R, contact_time / steps_per_contact) */
+    double rayleigh_time; /* s, smallest grain */
+    double contact_time;  /* s, Hertz contact time at max_speed, stiffest pair */
+    double max_speed;     /* m/s used */
+    double limit;         /* s: min(rayleigh_fraction * t_R, contact_time / steps_per_contact) */
 } GrDtLimit;
 /* The fractions behind the limit, chosen from the time-step study (tests/bench). */
 #define GR_DT_RAYLEIGH_FRACTION 0.5

@@ -26,59 +26,55 @@ typedef struct GrRunOptions {
 
 /* Geometry facts the measurements need, derived from the scene's walls. */
 typedef struct GrSiloInfo {
-    int has_silo;           /* 1 when the scene has a cylinder and a base */
-    double center[2];       /* axis (m) */
-    double silo_radius;     /* Rs (m) */
-    double orifice_radius;  /* D/2 (m) */
-    double base_z;          /* m */
-    double grain_diameter;  /* mean d (m) */
-    double grain_mass;      /* mean m (kg) */
-    double grain_density;   /* kg/m3 */
+    int has_silo;          /* 1 when the scene has a cylinder and a base */
+    double center[2];      /* axis (m) */
+    double silo_radius;    /* Rs (m) */
+    double orifice_radius; /* D/2 (m) */
+    double base_z;         /* m */
+    double grain_diameter; /* mean d (m) */
+    double grain_mass;     /* mean m (kg) */
+    double grain_density;  /* kg/m3 */
 } GrSiloInfo;
 
 /* The packing as the discharge starts (after the last settle). */
 typedef struct GrPackingInfo {
-    long grains;          /* in the silo */
-    double fill_height;   /* m above the base: top of the column (piston face when present) */
-    double bulk_density;  /* kg/m3 = grain mass in the silo / (pi Rs^2 fill_height) */
+    long grains;         /* in the silo */
+    double fill_height;  /* m above the base: top of the column (piston face when present) */
+    double bulk_density; /* kg/m3 = grain mass in the silo / (pi Rs^2 fill_height) */
     double solid_fraction;
     double beverloo_rate; /* grains/s: C rho_b sqrt(g) (D - k d)^(5/2) / m */
     double piston_mass;   /* kg, 0 without a piston */
 } GrPackingInfo;
 
-typedef enum GrEventType {
-    GR_EVENT_STAGE_BEGIN,
-    GR_EVENT_STAGE_END,
-    GR_EVENT_RUN_END
-} GrEventType;
+typedef enum GrEventType { GR_EVENT_STAGE_BEGIN, GR_EVENT_STAGE_END, GR_EVENT_RUN_END } GrEventType;
 
 typedef struct GrStageEvent {
     GrEventType type;
-    int stage;           /* index into scene stages */
+    int stage; /* index into scene stages */
     const char *name;
     GrStageType stage_type;
     long step;
     double time;
-    const char *reason;  /* STAGE_END: "condition", "max_time", "stall", "instant" */
+    const char *reason;           /* STAGE_END: "condition", "max_time", "stall", "instant" */
     const GrPackingInfo *packing; /* at the discharge's STAGE_BEGIN, else NULL */
 } GrStageEvent;
 
 /* One sample of the global series. */
 typedef struct GrSeriesRecord {
     long step;
-    double time;          /* s */
+    double time; /* s */
     int stage;
-    long grains;          /* active grains in the scene */
-    long grains_in_silo;  /* centre above the base plane */
-    long discharged;      /* grains that left through the orifice since t = 0 */
-    double kinetic_energy;/* J, translational + rotational, grains only */
-    double bottom_force;  /* N, vertical force of the grains on the base (plate and rim) */
+    long grains;            /* active grains in the scene */
+    long grains_in_silo;    /* centre above the base plane */
+    long discharged;        /* grains that left through the orifice since t = 0 */
+    double kinetic_energy;  /* J, translational + rotational, grains only */
+    double bottom_force;    /* N, vertical force of the grains on the base (plate and rim) */
     double bottom_pressure; /* Pa, bottom_force / annulus area pi (Rs^2 - R0^2) */
-    double piston_z;      /* m, NaN without an active piston */
-    double piston_v;      /* m/s */
-    double piston_force;  /* N, upward force of the grains on the piston */
-    double max_overlap;   /* fraction of d, largest overlap since the last sample */
-    long contacts;        /* grain-grain contacts now */
+    double piston_z;        /* m, NaN without an active piston */
+    double piston_v;        /* m/s */
+    double piston_force;    /* N, upward force of the grains on the piston */
+    double max_overlap;     /* fraction of d, largest overlap since the last sample */
+    long contacts;          /* grain-grain contacts now */
 } GrSeriesRecord;
 
 /* Azimuthally averaged (r, z) fields of one snapshot, row-major [iz][ir].
@@ -90,8 +86,8 @@ typedef struct GrFieldSnapshot {
     double time;
     long grains_in_silo;
     int nr, nz;
-    double bin_size; /* m */
-    double z0;       /* m, bottom of the grid (the base plane) */
+    double bin_size;       /* m */
+    double z0;             /* m, bottom of the grid (the base plane) */
     const float *count;    /* grains (centres) in the bin */
     const float *vz;       /* m/s mean */
     const float *vr;       /* m/s mean, outward positive */
@@ -129,8 +125,14 @@ typedef struct GrProgress {
 } GrProgress;
 
 /* Pipeline stages of one step, timed into GrProgress.stage_seconds. */
-enum { GR_PIPE_NEIGHBOURS, GR_PIPE_PAIRS, GR_PIPE_WALLS, GR_PIPE_INTEGRATE, GR_PIPE_MEASURE,
-       GR_PIPE_COUNT };
+enum {
+    GR_PIPE_NEIGHBOURS,
+    GR_PIPE_PAIRS,
+    GR_PIPE_WALLS,
+    GR_PIPE_INTEGRATE,
+    GR_PIPE_MEASURE,
+    GR_PIPE_COUNT
+};
 const char *gr_pipe_name(int pipe);
 
 /* Callbacks return 0 to go on; non-zero stops the run with err (set it) or, when
@@ -209,9 +211,10 @@ typedef struct GrState {
     long n;
     int64_t *id;
     double *position, *velocity, *angular_velocity; /* 3n */
-    double *radius;                                  /* n */
-    int32_t *material;                               /* n */
-    long npairs; /* grain-grain contact histories, keyed by ids (a < b) */
+    double *force, *torque; /* 3n: the last forces, which velocity Verlet's next half kick needs */
+    double *radius;         /* n */
+    int32_t *material;      /* n */
+    long npairs;            /* grain-grain contact histories, keyed by ids (a < b) */
     int64_t *pair_a, *pair_b;
     double *pair_xi; /* 3 npairs, in the orientation of a relative to b */
     long nwall;      /* grain-wall histories */
@@ -220,8 +223,8 @@ typedef struct GrState {
     double *wall_xi; /* 3 nwall */
     long nexits;     /* exit times of discharged grains so far (for Q) */
     double *exit_time;
-    uint64_t ints[GR_STATE_NINT];   /* opaque engine counters */
-    double reals[GR_STATE_NREAL];   /* opaque engine scalars */
+    uint64_t ints[GR_STATE_NINT]; /* opaque engine counters */
+    double reals[GR_STATE_NREAL]; /* opaque engine scalars */
 } GrState;
 
 GrStatus gr_sim_save(const GrSim *sim, GrState *out, GrError *err);

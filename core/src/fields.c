@@ -1,0 +1,184 @@
+/* Measurements for the observer: the azimuthally averaged (r, z) fields of a
+ * snapshot, the packing as the discharge starts, and full particle snapshots.
+ * Computed only when the scene asks for them. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "granary/measure.h"
+#include "sim_internal.h"
+
+GrPackingInfo gr_packing_measure(const GrSim *sim)
+{
+    GrPackingInfo pk = {0};
+    if (!sim->silo.has_silo)
+        return pk;
+    const GrStore *s = &sim->s;
+    double zb = sim->silo.base_z, rs = sim->silo.silo_radius;
+    double d = sim->silo.grain_diameter;
+    double area = M_PI * rs * rs;
+    double top = zb, vol = 0.0, mass = 0.0;
+    long n = 0;
+    for (long i = 0; i < s->n; i++) {
+        const GrV4 p = s->pos[i];
+        if (GR_GONE(p) || p.z <= zb)
+            continue;
+        n++;
+        top = fmax(top, p.z + p.w);
+        vol += 4.0 / 3.0 * M_PI * p.w * p.w * p.w;
+        mass += 1.0 / s->vel[i].w;
+    }
+    if (sim->piston.active)
+        top = sim->piston.z;
+    pk.grains = n;
+    if (n == 0)
+        return pk;
+    /* solid fraction of the bulk, away from the base and the loose top */
+    double lo = zb + 2.0 * d, hi = top - 2.0 * d;
+    double phi;
+    if (hi - lo > 2.0 * d) {
+        double v = 0.0;
+        for (long i = 0; i < s->n; i++) {
+            const GrV4 p = s->pos[i];
+            if (!GR_GONE(p) && p.z > lo && p.z <= hi)
+                v += 4.0 / 3.0 * M_PI * p.w * p.w * p.w;
+        }
+        phi = v / (area * (hi - lo));
+    } else {
+        phi = vol / (area * (top - zb));
+    }
+    double rho_grain = mass / vol;
+    pk.solid_fraction = phi;
+    pk.bulk_density = phi * rho_grain;
+    pk.fill_height = vol / (phi * area);
+    double g = sqrt(sim->gravity[0] * sim->gravity[0] + sim->gravity[1] * sim->gravity[1] +
+                    sim->gravity[2] * sim->gravity[2]);
+    pk.beverloo_rate =
+        gr_beverloo_rate(pk.bulk_density, g, 2.0 * sim->silo.orifice_radius, d,
+                         sim->scene.outputs.beverloo_c, sim->scene.outputs.beverloo_k, mass / n);
+    pk.piston_mass = sim->piston.wall >= 0 ? sim->scene.walls[sim->piston.wall].mass : 0.0;
+    return pk;
+}
+
+GrStatus gr_fields_emit(GrSim *sim, const GrObserver *obs, GrError *err)
+{
+    if (!obs || !obs->on_field || !sim->silo.has_silo)
+        return GR_OK;
+    const GrStore *s = &sim->s;
+    int nr = (int)sim->run.fields_nr, nz = (int)sim->run.fields_nz;
+    if (nr <= 0 || nz <= 0)
+        return GR_OK;
+    long nb = (long)nr * nz;
+    if (!sim->field_buf) {
+        sim->field_buf = malloc((size_t)nb * 5 * sizeof *sim->field_buf);
+        sim->snap_buf = malloc((size_t)nb * 5 * sizeof *sim->snap_buf);
+        if (!sim->field_buf || !sim->snap_buf)
+            return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the field snapshot");
+    }
+    double *acc = sim->snap_buf; /* count, vz, vr, volume, virial */
+    memset(acc, 0, (size_t)nb * 5 * sizeof *acc);
+    double b = sim->scene.outputs.bin_size, z0 = sim->run.fields_z0;
+    double cx = sim->silo.center[0], cy = sim->silo.center[1];
+    long in_silo = 0;
+    for (long i = 0; i < s->n; i++) {
+        const GrV4 p = s->pos[i];
+        if (GR_GONE(p) || p.z <= sim->silo.base_z)
+            continue;
+        in_silo++;
+        double dx = p.x - cx, dy = p.y - cy;
+        double rho = sqrt(dx * dx + dy * dy);
+        int ir = (int)(rho / b), iz = (int)floor((p.z - z0) / b);
+        if (ir < 0 || ir >= nr || iz < 0 || iz >= nz)
+            continue;
+        const GrV4 v = s->vel[i];
+        double vr = rho > 0 ? (dx * v.x + dy * v.y) / rho : 0.0;
+        double *a = &acc[5 * ((long)iz * nr + ir)];
+        a[0] += 1.0;
+        a[1] += v.z;
+        a[2] += vr;
+        a[3] += 4.0 / 3.0 * M_PI * p.w * p.w * p.w;
+        a[4] += s->frc[i].w;
+    }
+    float *count = sim->field_buf, *vz = count + nb, *vr = vz + nb, *den = vr + nb, *pr = den + nb;
+    for (int iz = 0; iz < nz; iz++)
+        for (int ir = 0; ir < nr; ir++) {
+            long k = (long)iz * nr + ir;
+            const double *a = &acc[5 * k];
+            double vbin = M_PI * ((ir + 1.0) * (ir + 1.0) - (double)ir * ir) * b * b * b;
+            count[k] = (float)a[0];
+            vz[k] = a[0] > 0 ? (float)(a[1] / a[0]) : 0.0f;
+            vr[k] = a[0] > 0 ? (float)(a[2] / a[0]) : 0.0f;
+            den[k] = (float)(a[3] / vbin);
+            pr[k] = (float)(a[4] / (3.0 * vbin));
+        }
+    GrFieldSnapshot snap = {.step = sim->run.step,
+                            .time = sim->run.time,
+                            .grains_in_silo = in_silo,
+                            .nr = nr,
+                            .nz = nz,
+                            .bin_size = b,
+                            .z0 = z0,
+                            .count = count,
+                            .vz = vz,
+                            .vr = vr,
+                            .density = den,
+                            .pressure = pr};
+    gr_error_clear(err);
+    if (obs->on_field(obs->user, &snap, err))
+        return err && err->code ? err->code
+                                : gr_error_set(err, GR_ERR_INTERRUPTED, NULL,
+                                               "the run was stopped by its observer");
+    return GR_OK;
+}
+
+GrStatus gr_particles_emit(GrSim *sim, const GrObserver *obs, GrError *err)
+{
+    if (!obs || !obs->on_particles)
+        return GR_OK;
+    const GrStore *s = &sim->s;
+    long cap = s->cap;
+    if (!sim->snap_id) {
+        sim->snap_id = malloc((size_t)cap * sizeof *sim->snap_id);
+        double *buf = malloc((size_t)cap * 10 * sizeof *buf);
+        if (!sim->snap_id || !buf) {
+            free(buf);
+            return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate particle snapshots");
+        }
+        sim->particle_buf = buf;
+    }
+    double *x = sim->particle_buf, *v = x + 3 * cap, *w = v + 3 * cap, *r = w + 3 * cap;
+    long n = 0;
+    for (long i = 0; i < s->n; i++) {
+        const GrV4 p = s->pos[i];
+        if (GR_GONE(p))
+            continue;
+        sim->snap_id[n] = s->id[i];
+        x[3 * n] = p.x;
+        x[3 * n + 1] = p.y;
+        x[3 * n + 2] = p.z;
+        v[3 * n] = s->vel[i].x;
+        v[3 * n + 1] = s->vel[i].y;
+        v[3 * n + 2] = s->vel[i].z;
+        if (s->omg) {
+            w[3 * n] = s->omg[i].x;
+            w[3 * n + 1] = s->omg[i].y;
+            w[3 * n + 2] = s->omg[i].z;
+        }
+        r[n] = p.w;
+        n++;
+    }
+    GrParticleSnapshot snap = {.step = sim->run.step,
+                               .time = sim->run.time,
+                               .n = n,
+                               .id = sim->snap_id,
+                               .position = x,
+                               .velocity = v,
+                               .angular_velocity = s->omg ? w : NULL,
+                               .radius = r};
+    gr_error_clear(err);
+    if (obs->on_particles(obs->user, &snap, err))
+        return err && err->code ? err->code
+                                : gr_error_set(err, GR_ERR_INTERRUPTED, NULL,
+                                               "the run was stopped by its observer");
+    return GR_OK;
+}

@@ -1,0 +1,434 @@
+/* Neighbour rebuild: drop departed grains, sort the rest along the cell grid,
+ * cut the slabs, build the half neighbour list and the wall-contact list, and
+ * carry every live contact history across.
+ *
+ * A rebuild runs when some grain (or the piston) moved more than half the skin
+ * since the last one, so no pair closer than the cutoff 2 R + skin can be
+ * missed in between. Sorting at every rebuild is a counting sort, O(N), and
+ * keeps neighbours adjacent in memory; it also makes the slab cut exact (all
+ * pairs of slab k lie in slabs k and k+1). Histories are keyed by grain
+ * through the sort's permutation, so a contact keeps its tangential spring
+ * across rebuilds, as LIGGGHTS does. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sim_internal.h"
+
+#define MAX_SLABS 64
+
+static int grow(void **p, long *cap, long need, size_t size)
+{
+    if (need <= *cap)
+        return 1;
+    long ncap = need + need / 4 + 64;
+    void *q = realloc(*p, (size_t)ncap * size);
+    if (!q)
+        return 0;
+    *p = q;
+    *cap = ncap;
+    return 1;
+}
+
+void gr_neigh_free(GrNeigh *nb)
+{
+    free(nb->start);
+    free(nb->j);
+    free(nb->xi);
+    free(nb->cell_start);
+    free(nb->hits);
+    free(nb->carry);
+    free(nb->wcarry);
+    free(nb->order);
+    free(nb->inverse);
+    free(nb->cellof);
+    free(nb->scratch);
+    memset(nb, 0, sizeof *nb);
+}
+
+/* Histories of the current lists, in the current grain order. */
+static GrStatus collect_carry(GrSim *sim, GrError *err)
+{
+    GrNeigh *nb = &sim->nb;
+    long n = sim->s.n;
+    if (nb->restored) {
+        nb->restored = 0;
+        return GR_OK;
+    }
+    nb->ncarry = 0;
+    if (nb->start && sim->rotation) {
+        long live = 0;
+        for (long k = 0; k < nb->npairs; k++)
+            live += (nb->xi[3 * k] != 0 || nb->xi[3 * k + 1] != 0 || nb->xi[3 * k + 2] != 0);
+        if (!grow((void **)&nb->carry, &nb->carry_cap, live, sizeof *nb->carry))
+            return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate contact histories");
+        long c = 0;
+        /* only grains that were in the list when it was built have entries */
+        long nlist = nb->nlist_grains;
+        for (long i = 0; i < nlist && i < n; i++) {
+            for (int32_t k = nb->start[i]; k < nb->start[i + 1]; k++) {
+                const double *x = &nb->xi[3 * k];
+                if (x[0] != 0 || x[1] != 0 || x[2] != 0) {
+                    nb->carry[c] = (GrCarry){(int32_t)i, nb->j[k], {x[0], x[1], x[2]}};
+                    c++;
+                }
+            }
+        }
+        nb->ncarry = c;
+    }
+    nb->nwcarry = 0;
+    if (nb->nhits) {
+        if (!grow((void **)&nb->wcarry, &nb->wcarry_cap, nb->nhits, sizeof *nb->wcarry))
+            return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate wall histories");
+        long c = 0;
+        for (long k = 0; k < nb->nhits; k++) {
+            const GrWallHit *h = &nb->hits[k];
+            if (h->xi[0] != 0 || h->xi[1] != 0 || h->xi[2] != 0)
+                nb->wcarry[c++] = *h;
+        }
+        nb->nwcarry = c;
+    }
+    return GR_OK;
+}
+
+/* Cell grid over the live grains; coarser cells when the box is huge so the
+ * grid never costs more memory than the grains. */
+static GrStatus make_grid(GrSim *sim, GrError *err)
+{
+    GrStore *s = &sim->s;
+    GrNeigh *nb = &sim->nb;
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    long live = 0;
+    for (long i = 0; i < s->n; i++) {
+        const GrV4 *p = &s->pos[i];
+        if (GR_GONE(*p))
+            continue;
+        live++;
+        lo[0] = fmin(lo[0], p->x);
+        lo[1] = fmin(lo[1], p->y);
+        lo[2] = fmin(lo[2], p->z);
+        hi[0] = fmax(hi[0], p->x);
+        hi[1] = fmax(hi[1], p->y);
+        hi[2] = fmax(hi[2], p->z);
+    }
+    if (live == 0) {
+        lo[0] = lo[1] = lo[2] = 0;
+        hi[0] = hi[1] = hi[2] = 0;
+    }
+    for (int a = 0; a < 3; a++) {
+        if (!isfinite(lo[a]) || !isfinite(hi[a]))
+            return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
+                                "a grain position is not finite at the neighbour rebuild");
+    }
+    double cell = 2.0 * sim->rmax + sim->skin;
+    double maxcells = 4.0 * (double)live + 4096.0;
+    for (;;) {
+        double c = 1;
+        for (int a = 0; a < 3; a++)
+            c *= floor((hi[a] - lo[a]) / cell) + 1;
+        if (c <= maxcells)
+            break;
+        cell *= 1.26;
+    }
+    nb->cell = cell;
+    long nc = 1;
+    for (int a = 0; a < 3; a++) {
+        nb->lo[a] = lo[a];
+        nb->dims[a] = (int)floor((hi[a] - lo[a]) / cell) + 1;
+        nc *= nb->dims[a];
+    }
+    nb->ncells = nc;
+    if (!grow((void **)&nb->cell_start, &nb->cells_cap, nc + 1, sizeof *nb->cell_start))
+        return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld cells", nc);
+    return GR_OK;
+}
+
+static inline long cell_of(const GrNeigh *nb, const GrV4 *p)
+{
+    int ix = (int)((p->x - nb->lo[0]) / nb->cell);
+    int iy = (int)((p->y - nb->lo[1]) / nb->cell);
+    int iz = (int)((p->z - nb->lo[2]) / nb->cell);
+    ix = ix < 0 ? 0 : (ix >= nb->dims[0] ? nb->dims[0] - 1 : ix);
+    iy = iy < 0 ? 0 : (iy >= nb->dims[1] ? nb->dims[1] - 1 : iy);
+    iz = iz < 0 ? 0 : (iz >= nb->dims[2] ? nb->dims[2] - 1 : iz);
+    return ((long)iz * nb->dims[1] + iy) * nb->dims[0] + ix;
+}
+
+#define GATHER(type, arr)                                                                          \
+    do {                                                                                           \
+        if (arr) {                                                                                 \
+            type *tmp_ = (type *)nb->scratch;                                                      \
+            _Pragma("omp parallel for num_threads(nt) if (n > 20000)") for (long k = 0; k < n;     \
+                                                                            k++) tmp_[k] =         \
+                (arr)[nb->order[k]];                                                               \
+            memcpy((arr), tmp_, (size_t)n * sizeof(type));                                         \
+        }                                                                                          \
+    } while (0)
+
+/* Counting sort by cell (stable), dropping departed grains. */
+static void sort_grains(GrSim *sim)
+{
+    GrStore *s = &sim->s;
+    GrNeigh *nb = &sim->nb;
+    long nold = s->n;
+    long nc = nb->ncells;
+    int32_t *cs = nb->cell_start;
+    memset(cs, 0, (size_t)(nc + 1) * sizeof *cs);
+    for (long i = 0; i < nold; i++) {
+        if (GR_GONE(s->pos[i])) {
+            nb->cellof[i] = -1;
+            continue;
+        }
+        long c = cell_of(nb, &s->pos[i]);
+        nb->cellof[i] = (int32_t)c;
+        cs[c + 1]++;
+    }
+    for (long c = 0; c < nc; c++)
+        cs[c + 1] += cs[c];
+    long n = cs[nc];
+    /* scatter: order[new] = old, with cs[c] as the running cursor of cell c */
+    for (long i = 0; i < nold; i++) {
+        int32_t c = nb->cellof[i];
+        nb->inverse[i] = -1;
+        if (c < 0)
+            continue;
+        nb->order[cs[c]++] = (int32_t)i;
+    }
+    /* cs[c] now holds the end of cell c: shift back to starts */
+    for (long c = nc; c > 0; c--)
+        cs[c] = cs[c - 1];
+    cs[0] = 0;
+    for (long k = 0; k < n; k++)
+        nb->inverse[nb->order[k]] = (int32_t)k;
+
+    int nt = sim->threads;
+    GATHER(GrV4, s->pos);
+    GATHER(GrV4, s->vel);
+    GATHER(GrV4, s->omg);
+    GATHER(GrV4, s->frc);
+    GATHER(GrV4, s->trq);
+    GATHER(int64_t, s->id);
+    GATHER(int32_t, s->mat);
+    s->n = n;
+    for (long k = 0; k < n; k++) {
+        s->ref[3 * k] = (float)s->pos[k].x;
+        s->ref[3 * k + 1] = (float)s->pos[k].y;
+        s->ref[3 * k + 2] = (float)s->pos[k].z;
+    }
+}
+
+/* Slabs: whole z-layers of cells, balanced by grain count, independent of the
+ * thread count. */
+static void cut_slabs(GrSim *sim)
+{
+    GrNeigh *nb = &sim->nb;
+    long n = sim->s.n;
+    int layers = nb->dims[2];
+    long per_layer = (long)nb->dims[0] * nb->dims[1];
+    int ns = layers < MAX_SLABS ? layers : MAX_SLABS;
+    if (ns > 1)
+        ns &= ~1; /* even: the two colour phases pair up */
+    if (n < 4096 || ns < 2)
+        ns = 1;
+    nb->nslab = ns;
+    nb->slab_start[0] = 0;
+    int L = 0;
+    for (int k = 1; k < ns; k++) {
+        long target = n * k / ns;
+        /* at least one layer per slab, leaving enough layers for the rest */
+        int Lmin = L + 1, Lmax = layers - (ns - k);
+        int Lk = Lmin;
+        while (Lk < Lmax && nb->cell_start[(long)Lk * per_layer] < target)
+            Lk++;
+        nb->slab_start[k] = nb->cell_start[(long)Lk * per_layer];
+        L = Lk;
+    }
+    nb->slab_start[ns] = (int32_t)n;
+}
+
+/* Visits the candidate neighbours j > i of grain i in ascending j. */
+static inline long scan_pairs(const GrSim *sim, long i, int32_t *out)
+{
+    const GrNeigh *nb = &sim->nb;
+    const GrV4 *pos = sim->s.pos;
+    const GrV4 pi = pos[i];
+    long c = cell_of(nb, &pi);
+    int nx = nb->dims[0], ny = nb->dims[1], nz = nb->dims[2];
+    int ix = (int)(c % nx), iy = (int)((c / nx) % ny), iz = (int)(c / ((long)nx * ny));
+    double skin = sim->skin;
+    long count = 0;
+    /* own cell first (j > i), then the 13 forward cells in ascending cell order */
+    static const int8_t fwd[14][3] = {{0, 0, 0},   {1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},
+                                      {-1, -1, 1}, {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1},
+                                      {1, 0, 1},   {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
+    for (int s = 0; s < 14; s++) {
+        int jx = ix + fwd[s][0], jy = iy + fwd[s][1], jz = iz + fwd[s][2];
+        if (jx < 0 || jx >= nx || jy < 0 || jy >= ny || jz >= nz)
+            continue;
+        long cj = ((long)jz * ny + jy) * nx + jx;
+        int32_t b = nb->cell_start[cj], e = nb->cell_start[cj + 1];
+        if (s == 0)
+            b = (int32_t)i + 1;
+        for (int32_t j = b; j < e; j++) {
+            double dx = pi.x - pos[j].x, dy = pi.y - pos[j].y, dz = pi.z - pos[j].z;
+            double cut = pi.w + pos[j].w + skin;
+            if (dx * dx + dy * dy + dz * dz < cut * cut) {
+                if (out)
+                    out[count] = j;
+                count++;
+            }
+        }
+    }
+    return count;
+}
+
+static GrStatus build_pairs(GrSim *sim, GrError *err)
+{
+    GrNeigh *nb = &sim->nb;
+    long n = sim->s.n;
+    int nt = sim->threads;
+    long cap_start = nb->start_cap;
+    if (!grow((void **)&nb->start, &cap_start, n + 1, sizeof *nb->start))
+        return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the neighbour list");
+    nb->start_cap = cap_start;
+    nb->start[0] = 0;
+#pragma omp parallel for schedule(dynamic, 512) num_threads(nt) if (n > 8192)
+    for (long i = 0; i < n; i++)
+        nb->start[i + 1] = (int32_t)scan_pairs(sim, i, NULL);
+    for (long i = 0; i < n; i++)
+        nb->start[i + 1] += nb->start[i];
+    long np = nb->start[n];
+    long cap = nb->cap;
+    if (np > cap) {
+        long ncap = np + np / 4 + 1024;
+        int32_t *j = realloc(nb->j, (size_t)ncap * sizeof *j);
+        if (j)
+            nb->j = j;
+        double *xi = realloc(nb->xi, (size_t)ncap * 3 * sizeof *xi);
+        if (xi)
+            nb->xi = xi;
+        if (!j || !xi)
+            return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld neighbour pairs", np);
+        nb->cap = ncap;
+    }
+#pragma omp parallel for schedule(dynamic, 512) num_threads(nt) if (n > 8192)
+    for (long i = 0; i < n; i++)
+        scan_pairs(sim, i, nb->j + nb->start[i]);
+    memset(nb->xi, 0, (size_t)np * 3 * sizeof *nb->xi);
+    nb->npairs = np;
+    nb->nlist_grains = n;
+
+    /* carried histories: map to the new order, find the pair by bisection */
+    const int32_t *inv = nb->inverse;
+#pragma omp parallel for num_threads(nt) if (nb->ncarry > 20000)
+    for (long k = 0; k < nb->ncarry; k++) {
+        const GrCarry *c = &nb->carry[k];
+        int32_t a = inv[c->a], b = inv[c->b];
+        if (a < 0 || b < 0)
+            continue;
+        double sgn = 1.0;
+        if (a > b) {
+            int32_t t = a;
+            a = b;
+            b = t;
+            sgn = -1.0;
+        }
+        int32_t lo = nb->start[a], hi = nb->start[a + 1];
+        while (lo < hi) {
+            int32_t mid = lo + (hi - lo) / 2;
+            if (nb->j[mid] < b)
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        if (lo < nb->start[a + 1] && nb->j[lo] == b) {
+            nb->xi[3 * lo] = sgn * c->xi[0];
+            nb->xi[3 * lo + 1] = sgn * c->xi[1];
+            nb->xi[3 * lo + 2] = sgn * c->xi[2];
+        }
+    }
+    return GR_OK;
+}
+
+static GrStatus build_hits(GrSim *sim, GrError *err)
+{
+    GrNeigh *nb = &sim->nb;
+    const GrStore *s = &sim->s;
+    int nw = sim->scene.nwalls;
+    nb->nhits = 0;
+    for (int k = 0; k <= nb->nslab; k++)
+        nb->slab_hit_start[k] = 0;
+    if (nw == 0)
+        return GR_OK;
+    double margin = sim->skin;
+    /* count per slab, then fill per slab: each slab's hits stay contiguous */
+    long counts[MAX_SLABS + 1] = {0};
+    int nt = sim->threads;
+    int ns = nb->nslab;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(nt) if (s->n > 8192)
+    for (int k = 0; k < ns; k++) {
+        long c = 0;
+        for (long i = nb->slab_start[k]; i < nb->slab_start[k + 1]; i++)
+            for (int w = 0; w < nw; w++)
+                c += gr_wall_near(sim, w, &s->pos[i], margin);
+        counts[k + 1] = c;
+    }
+    for (int k = 0; k < ns; k++)
+        counts[k + 1] += counts[k];
+    long total = counts[ns];
+    if (!grow((void **)&nb->hits, &nb->hits_cap, total, sizeof *nb->hits))
+        return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate wall contacts");
+#pragma omp parallel for schedule(dynamic, 1) num_threads(nt) if (s->n > 8192)
+    for (int k = 0; k < ns; k++) {
+        long c = counts[k];
+        for (long i = nb->slab_start[k]; i < nb->slab_start[k + 1]; i++)
+            for (int w = 0; w < nw; w++)
+                if (gr_wall_near(sim, w, &s->pos[i], margin))
+                    nb->hits[c++] = (GrWallHit){(int32_t)i, w, {0, 0, 0}, {0, 0, 0}};
+    }
+    for (int k = 0; k <= ns; k++)
+        nb->slab_hit_start[k] = (int32_t)counts[k];
+    nb->nhits = total;
+
+    for (long k = 0; k < nb->nwcarry; k++) {
+        const GrWallHit *h = &nb->wcarry[k];
+        int32_t g = nb->inverse[h->grain];
+        if (g < 0)
+            continue;
+        long lo = 0, hi = total;
+        while (lo < hi) {
+            long mid = lo + (hi - lo) / 2;
+            const GrWallHit *m = &nb->hits[mid];
+            if (m->grain < g || (m->grain == g && m->wall < h->wall))
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        if (lo < total && nb->hits[lo].grain == g && nb->hits[lo].wall == h->wall)
+            memcpy(nb->hits[lo].xi, h->xi, sizeof h->xi);
+    }
+    return GR_OK;
+}
+
+GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err)
+{
+    GrNeigh *nb = &sim->nb;
+    GrStatus st = collect_carry(sim, err);
+    if (st != GR_OK)
+        return st;
+    st = make_grid(sim, err);
+    if (st != GR_OK)
+        return st;
+    sort_grains(sim);
+    cut_slabs(sim);
+    st = build_pairs(sim, err);
+    if (st != GR_OK)
+        return st;
+    st = build_hits(sim, err);
+    if (st != GR_OK)
+        return st;
+    sim->piston.z_ref = sim->piston.z;
+    sim->force_rebuild = 0;
+    nb->rebuilds++;
+    return GR_OK;
+}

@@ -1,0 +1,315 @@
+/* GrSim lifecycle and inspection: create from a scene (contact constants,
+ * geometry facts, the store sized once), run, advance, and read the state. */
+#include <math.h>
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sim_internal.h"
+
+const char *gr_version(void)
+{
+    return GRANARY_VERSION;
+}
+
+/* Hertz constants of one material pair (shared REFERENCE: effective moduli
+ * and beta from the restitution). */
+static GrPairCoef pair_coef(const GrMaterial *a, const GrMaterial *b, const GrPairLaw *law)
+{
+    GrPairCoef c;
+    double ya = a->youngs_modulus, yb = b->youngs_modulus;
+    double na = a->poisson_ratio, nb = b->poisson_ratio;
+    c.ystar = 1.0 / ((1.0 - na * na) / ya + (1.0 - nb * nb) / yb);
+    c.gstar = 1.0 / (2.0 * (2.0 - na) * (1.0 + na) / ya + 2.0 * (2.0 - nb) * (1.0 + nb) / yb);
+    double le = log(law->restitution);
+    double beta = le / sqrt(le * le + M_PI * M_PI);
+    c.gfac = -2.0 * sqrt(5.0 / 6.0) * beta;
+    c.mu = law->friction;
+    return c;
+}
+
+static void find_geometry(GrSim *sim)
+{
+    const GrScene *sc = &sim->scene;
+    sim->base_wall = sim->cyl_wall = -1;
+    sim->piston.wall = -1;
+    for (int w = 0; w < sc->nwalls; w++) {
+        const GrWall *wall = &sc->walls[w];
+        sim->plugged[w] = wall->plugged;
+        if (wall->type == GR_WALL_BASE && sim->base_wall < 0)
+            sim->base_wall = w;
+        if (wall->type == GR_WALL_CYLINDER && sim->cyl_wall < 0)
+            sim->cyl_wall = w;
+        if (wall->type == GR_WALL_PISTON && wall->active_at_start && sim->piston.wall < 0) {
+            sim->piston.wall = w;
+            sim->piston.active = 1;
+            sim->piston.mass = wall->mass;
+            sim->piston.z = wall->z_start;
+        }
+    }
+    GrSiloInfo *si = &sim->silo;
+    memset(si, 0, sizeof *si);
+    if (sim->base_wall >= 0) {
+        const GrWall *b = &sc->walls[sim->base_wall];
+        si->center[0] = b->center[0];
+        si->center[1] = b->center[1];
+        si->orifice_radius = b->orifice_radius;
+        si->base_z = b->z;
+        sim->exit_z = b->z - sc->numerics.exit_depth;
+    } else {
+        sim->exit_z = -INFINITY;
+    }
+    if (sim->cyl_wall >= 0)
+        si->silo_radius = sc->walls[sim->cyl_wall].radius;
+    si->has_silo = sim->base_wall >= 0 && sim->cyl_wall >= 0;
+    /* mean grain: the fill's, else the explicit list's */
+    double d = 0, rho = 0;
+    if (sc->fill.count > 0) {
+        d = sc->fill.diameter;
+        rho = sc->materials[sc->fill.material].density;
+    } else if (sc->grains.n > 0) {
+        for (long i = 0; i < sc->grains.n; i++) {
+            d += sc->grains.diameter[i];
+            rho += sc->materials[sc->grains.material[i]].density;
+        }
+        d /= (double)sc->grains.n;
+        rho /= (double)sc->grains.n;
+    }
+    si->grain_diameter = d;
+    si->grain_density = rho;
+    si->grain_mass = rho * M_PI / 6.0 * d * d * d;
+}
+
+GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, GrError *err)
+{
+    if (gr_scene_check(scene, err) != GR_OK)
+        return NULL;
+    GrSim *sim = calloc(1, sizeof *sim);
+    if (!sim) {
+        gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the simulation");
+        return NULL;
+    }
+    if (gr_scene_copy(&sim->scene, scene, err) != GR_OK) {
+        free(sim);
+        return NULL;
+    }
+    const GrScene *sc = &sim->scene;
+    sim->threads = opt && opt->threads > 0 ? opt->threads : omp_get_max_threads();
+    sim->nmat = sc->nmaterials;
+    sim->rotation = 0;
+    for (int a = 0; a < sc->nmaterials; a++)
+        for (int b = 0; b < sc->nmaterials; b++) {
+            sim->coef[a][b] = pair_coef(&sc->materials[a], &sc->materials[b], &sc->laws[a][b]);
+            if (sc->laws[a][b].friction > 0)
+                sim->rotation = 1;
+        }
+    memcpy(sim->gravity, sc->gravity, sizeof sim->gravity);
+    sim->dt = sc->numerics.dt;
+    sim->skin = sc->numerics.skin;
+    sim->rmax = 0.5 * gr_scene_max_diameter(sc);
+    sim->overlap_limit = sc->numerics.max_overlap * gr_scene_min_diameter(sc);
+    find_geometry(sim);
+
+    long cap = sc->fill.count + sc->grains.n;
+    GrNeigh *nb = &sim->nb;
+    nb->order = malloc((size_t)(cap + 1) * sizeof *nb->order);
+    nb->inverse = malloc((size_t)(cap + 1) * sizeof *nb->inverse);
+    nb->cellof = malloc((size_t)(cap + 1) * sizeof *nb->cellof);
+    nb->scratch = malloc((size_t)(cap + 1) * sizeof(GrV4));
+    sim->exit_time = malloc((size_t)(cap + 1) * sizeof *sim->exit_time);
+    sim->exits_cap = cap;
+    if (!nb->order || !nb->inverse || !nb->cellof || !nb->scratch || !sim->exit_time ||
+        gr_store_reserve(&sim->s, cap, sim->rotation, err) != GR_OK) {
+        gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the engine for %ld grains", cap);
+        gr_sim_free(sim);
+        return NULL;
+    }
+    gr_rng_seed(sim->run.rng, sc->seed);
+    sim->run.next_id = sc->grains.n;
+    sim->run.last_sync_step = -1;
+    sim->force_rebuild = 1;
+    return sim;
+}
+
+GrSim *gr_sim_create(const GrScene *scene, const GrRunOptions *opt, GrError *err)
+{
+    GrSim *sim = gr_sim_alloc(scene, opt, err);
+    if (!sim)
+        return NULL;
+    const GrGrainList *gl = &sim->scene.grains;
+    for (long i = 0; i < gl->n; i++) {
+        const double *w = gl->angular_velocity ? &gl->angular_velocity[3 * i] : NULL;
+        gr_store_add(sim, &gl->position[3 * i], &gl->velocity[3 * i], w, 0.5 * gl->diameter[i],
+                     gl->material[i], i);
+    }
+    /* forces at t = 0, which the first half kick needs */
+    if (gr_neigh_rebuild(sim, err) != GR_OK) {
+        gr_sim_free(sim);
+        return NULL;
+    }
+    gr_forces(sim);
+    return sim;
+}
+
+void gr_sim_free(GrSim *sim)
+{
+    if (!sim)
+        return;
+    gr_store_free(&sim->s);
+    gr_neigh_free(&sim->nb);
+    free(sim->exit_time);
+    free(sim->field_buf);
+    free(sim->snap_buf);
+    free(sim->snap_id);
+    free(sim->particle_buf);
+    gr_scene_free(&sim->scene);
+    free(sim);
+}
+
+GrStatus gr_sim_run(GrSim *sim, const GrObserver *obs, GrError *err)
+{
+    gr_error_clear(err);
+    return gr_stages_run(sim, obs, -1, err);
+}
+
+GrStatus gr_sim_advance(GrSim *sim, long nsteps, const GrObserver *obs, GrError *err)
+{
+    gr_error_clear(err);
+    return gr_stages_run(sim, obs, nsteps, err);
+}
+
+long gr_sim_step_count(const GrSim *sim)
+{
+    return sim->run.step;
+}
+
+double gr_sim_time(const GrSim *sim)
+{
+    return sim->run.time;
+}
+
+int gr_sim_stage(const GrSim *sim)
+{
+    return sim->run.stage;
+}
+
+const GrScene *gr_sim_scene(const GrSim *sim)
+{
+    return &sim->scene;
+}
+
+GrSiloInfo gr_sim_silo_info(const GrSim *sim)
+{
+    return sim->silo;
+}
+
+long gr_sim_grain_count(const GrSim *sim)
+{
+    long c = 0;
+    for (long i = 0; i < sim->s.n; i++)
+        c += !GR_GONE(sim->s.pos[i]);
+    return c;
+}
+
+long gr_sim_find_grain(const GrSim *sim, int64_t id)
+{
+    for (long i = 0; i < sim->s.n; i++)
+        if (sim->s.id[i] == id && !GR_GONE(sim->s.pos[i]))
+            return i;
+    return -1;
+}
+
+GrGrain gr_sim_grain(const GrSim *sim, long i)
+{
+    GrGrain g;
+    memset(&g, 0, sizeof g);
+    if (i < 0 || i >= sim->s.n)
+        return g;
+    const GrStore *s = &sim->s;
+    g.id = s->id[i];
+    g.x[0] = s->pos[i].x;
+    g.x[1] = s->pos[i].y;
+    g.x[2] = s->pos[i].z;
+    g.radius = s->pos[i].w;
+    g.v[0] = s->vel[i].x;
+    g.v[1] = s->vel[i].y;
+    g.v[2] = s->vel[i].z;
+    double m = 1.0 / s->vel[i].w;
+    g.f[0] = s->frc[i].x + m * sim->gravity[0];
+    g.f[1] = s->frc[i].y + m * sim->gravity[1];
+    g.f[2] = s->frc[i].z + m * sim->gravity[2];
+    if (s->omg) {
+        g.w[0] = s->omg[i].x;
+        g.w[1] = s->omg[i].y;
+        g.w[2] = s->omg[i].z;
+        g.t[0] = s->trq[i].x;
+        g.t[1] = s->trq[i].y;
+        g.t[2] = s->trq[i].z;
+    }
+    return g;
+}
+
+void gr_sim_set_grain_velocity(GrSim *sim, long i, const double v[3], const double w[3])
+{
+    if (i < 0 || i >= sim->s.n)
+        return;
+    if (v) {
+        sim->s.vel[i].x = v[0];
+        sim->s.vel[i].y = v[1];
+        sim->s.vel[i].z = v[2];
+    }
+    if (w && sim->s.omg) {
+        sim->s.omg[i].x = w[0];
+        sim->s.omg[i].y = w[1];
+        sim->s.omg[i].z = w[2];
+    }
+}
+
+int gr_sim_piston(const GrSim *sim, double *z, double *v, double *force)
+{
+    if (!sim->piston.active)
+        return 0;
+    if (z)
+        *z = sim->piston.z;
+    if (v)
+        *v = sim->piston.v;
+    if (force)
+        *force = sim->piston.f;
+    return 1;
+}
+
+double gr_sim_kinetic_energy(const GrSim *sim)
+{
+    return gr_kinetic_energy(sim);
+}
+
+double gr_sim_max_overlap(const GrSim *sim)
+{
+    double d = sim->silo.grain_diameter > 0 ? sim->silo.grain_diameter : 2.0 * sim->rmax;
+    return sim->max_overlap / d;
+}
+
+long gr_sim_contact_count(const GrSim *sim)
+{
+    return sim->contacts;
+}
+
+double gr_sim_wall_force_z(const GrSim *sim, int wall)
+{
+    if (wall < 0 || wall >= sim->scene.nwalls)
+        return 0.0;
+    return sim->wall_force[wall][2];
+}
+
+void gr_sim_wall_force(const GrSim *sim, int wall, double f[3])
+{
+    f[0] = f[1] = f[2] = 0.0;
+    if (wall < 0 || wall >= sim->scene.nwalls)
+        return;
+    memcpy(f, sim->wall_force[wall], 3 * sizeof *f);
+}
+
+GrPackingInfo gr_sim_packing_info(const GrSim *sim)
+{
+    return gr_packing_measure(sim);
+}

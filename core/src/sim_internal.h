@@ -1,0 +1,228 @@
+/* Engine internals shared by the files of core/src: the particle store, the
+ * neighbour list with its contact histories, the wall contacts, the piston and
+ * the run state. One GrSim owns all of it; nothing here is global.
+ *
+ * Layout for the cache and for growth past one machine:
+ * - grains are stored as arrays of 4-double records (position+radius,
+ *   velocity+inverse mass, ...), re-sorted along the cell grid (z-major) at
+ *   every neighbour rebuild, so neighbours sit close in memory;
+ * - the force loop works on slabs: contiguous index ranges of whole z-layers
+ *   of cells. Pairs of slab k only touch slabs k and k+1, so even slabs run in
+ *   parallel, then odd ones, with no atomics and no per-thread force copies.
+ *   The same cut along z is where MPI subdomains (with ghost grains at the
+ *   faces) will go. Slab boundaries depend on the grains only, never on the
+ *   thread count, so results are bitwise the same for any number of threads. */
+#ifndef GRANARY_SIM_INTERNAL_H
+#define GRANARY_SIM_INTERNAL_H
+
+#include <stdint.h>
+
+#include "granary/scene.h"
+#include "granary/sim.h"
+
+typedef struct GrV4 {
+    double x, y, z, w;
+} GrV4;
+
+/* Per material pair: the constants of the Hertz law. */
+typedef struct GrPairCoef {
+    double ystar; /* effective Young's modulus Y* (Pa) */
+    double gstar; /* effective shear modulus G* (Pa) */
+    double gfac;  /* -2 sqrt(5/6) beta >= 0, damping factor */
+    double mu;    /* Coulomb friction */
+} GrPairCoef;
+
+/* A grain whose radius is 0 has left the scene: it is parked far away until
+ * the next rebuild compacts it out, so the force loop needs no extra test. */
+#define GR_GONE(p) ((p).w == 0.0)
+#define GR_PARK_Z (-1.0e9)
+
+typedef struct GrStore {
+    long n, cap;
+    GrV4 *pos;  /* x, y, z, radius */
+    GrV4 *vel;  /* vx, vy, vz, 1/m */
+    GrV4 *omg;  /* wx, wy, wz, 1/I       (NULL without rotation) */
+    GrV4 *frc;  /* fx, fy, fz, virial sum c F_n (for the contact pressure) */
+    GrV4 *trq;  /* tx, ty, tz, unused    (NULL without rotation) */
+    float *ref; /* 3n: positions at the last rebuild */
+    int64_t *id;
+    int32_t *mat;
+} GrStore;
+
+/* A grain-grain contact history waiting to be carried into a new list. */
+typedef struct GrCarry {
+    int32_t a, b; /* grain indices, a < b */
+    double xi[3];
+} GrCarry;
+
+/* One grain near one wall. Sorted by grain index (then wall). */
+typedef struct GrWallHit {
+    int32_t grain;
+    int32_t wall;
+    double xi[3];
+    double f[3]; /* force of the grain on the wall in the last pass */
+} GrWallHit;
+
+typedef struct GrNeigh {
+    /* half list in CSR form: pairs (i, j > i) */
+    int32_t *start; /* n + 1 */
+    int32_t *j;
+    double *xi; /* 3 per pair */
+    long npairs, cap;
+    long start_cap;
+    long nlist_grains; /* grains present when the list was built */
+    /* cells */
+    double cell; /* cell edge (m) */
+    double lo[3];
+    int dims[3];
+    long ncells, cells_cap;
+    int32_t *cell_start; /* ncells + 1 */
+    /* slabs */
+    int nslab;
+    int32_t slab_start[130];
+    /* wall contacts */
+    GrWallHit *hits;
+    long nhits, hits_cap;
+    int32_t slab_hit_start[130];
+    /* carried histories */
+    GrCarry *carry;
+    long ncarry, carry_cap;
+    GrWallHit *wcarry;
+    long nwcarry, wcarry_cap;
+    /* scratch for sorting */
+    int32_t *order;   /* new -> old */
+    int32_t *inverse; /* old -> new, -1 gone */
+    int32_t *cellof;
+    void *scratch;
+    long scratch_cap;
+    long rebuilds;
+    int restored; /* carries were set by gr_sim_restore: keep them */
+} GrNeigh;
+
+typedef struct GrPiston {
+    int wall; /* index of the piston wall, -1 none */
+    int active;
+    double z, v, f; /* lower face height, velocity, grains' upward force */
+    double mass;
+    double z_ref; /* at the last rebuild */
+} GrPiston;
+
+/* Run progress: everything the stage machine needs to continue exactly. */
+typedef struct GrRun {
+    int stage;
+    int stage_begun;
+    double stage_t0;
+    long step;
+    double time;
+    /* fill */
+    long inserted;
+    long batch_first;   /* first id of the last batch */
+    double batch_floor; /* bottom of the last batch's slab */
+    int batch_active;
+    int64_t next_id;
+    uint64_t rng[4];
+    /* discharge */
+    long discharged;
+    double last_exit_time;
+    long grains_at_start;
+    /* outputs */
+    double next_series;
+    long fields_nr, fields_nz;
+    double fields_z0;
+    double max_overlap_acc;
+    long last_sync_step;
+    double settle_ke0, settle_ke; /* J: whole scene at the settle's start, per grain now */
+    long in_silo;                 /* at the last discharge check */
+    double particle_steps;        /* sum of grains over steps, for the speed */
+    /* packing at discharge start */
+    GrPackingInfo packing;
+    int have_packing;
+} GrRun;
+
+struct GrSim {
+    GrScene scene;
+    int threads;
+    int rotation; /* any pair with friction */
+    int nmat;
+    GrPairCoef coef[GR_MAX_MATERIALS][GR_MAX_MATERIALS];
+    double gravity[3];
+    double dt;
+    double skin;
+    double rmax;
+    double overlap_limit; /* absolute, m */
+    GrStore s;
+    GrNeigh nb;
+    GrPiston piston;
+    int plugged[GR_MAX_WALLS];
+    GrRun run;
+    GrSiloInfo silo;
+    int base_wall; /* -1 none */
+    int cyl_wall;  /* -1 none */
+    double exit_z; /* grains below leave */
+    int force_rebuild;
+    int want_virial;
+    /* measurements of the last force pass */
+    double max_overlap; /* m */
+    long max_overlap_grain;
+    long contacts;
+    double wall_force[GR_MAX_WALLS][3];
+    double *exit_time;
+    long nexits, exits_cap;
+    /* output buffers (allocated only when the scene asks) */
+    float *field_buf;
+    double *snap_buf;
+    double *particle_buf;
+    int64_t *snap_id;
+    double pipe_s[GR_PIPE_COUNT];
+};
+
+/* store.c */
+GrStatus gr_store_reserve(GrStore *s, long cap, int rotation, GrError *err);
+void gr_store_free(GrStore *s);
+long gr_store_add(GrSim *sim, const double x[3], const double v[3], const double w[3],
+                  double radius, int mat, int64_t id);
+
+/* neighbour.c */
+GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err);
+void gr_neigh_free(GrNeigh *nb);
+
+/* forces.c */
+void gr_forces(GrSim *sim);
+
+/* walls.c: candidate test and contact geometry */
+int gr_wall_near(const GrSim *sim, int wall, const GrV4 *p, double margin);
+/* Contact of grain p with wall: returns overlap delta > 0 with the unit normal n
+ * (from the wall to the grain) and the wall's velocity at the contact. */
+double gr_wall_contact(const GrSim *sim, int wall, const GrV4 *p, double n[3], double vw[3]);
+
+/* integrate.c */
+void gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long *escaped);
+GrStatus gr_integrate_second(GrSim *sim, GrError *err);
+double gr_kinetic_energy(const GrSim *sim);
+long gr_grains_in_silo(const GrSim *sim);
+
+/* fill.c */
+GrStatus gr_fill_step(GrSim *sim, int *inserted_any, GrError *err);
+int gr_fill_done(const GrSim *sim);
+uint64_t gr_rng_next(uint64_t s[4]);
+double gr_rng_uniform(uint64_t s[4]);
+void gr_rng_seed(uint64_t s[4], uint64_t seed);
+
+/* fields.c */
+GrStatus gr_fields_emit(GrSim *sim, const GrObserver *obs, GrError *err);
+GrPackingInfo gr_packing_measure(const GrSim *sim);
+GrStatus gr_particles_emit(GrSim *sim, const GrObserver *obs, GrError *err);
+
+/* step.c */
+GrStatus gr_step(GrSim *sim, GrError *err);
+double gr_wall_seconds(void);
+
+/* sim.c: a simulation with its store and constants but no grains yet */
+GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, GrError *err);
+
+/* stages.c */
+GrStatus gr_stages_run(GrSim *sim, const GrObserver *obs, long max_steps, GrError *err);
+
+const char *gr_stage_label(const GrSim *sim);
+
+#endif

@@ -1,0 +1,426 @@
+/* The stage machine: fill, settle, lay the piston, remove the plug,
+ * discharge, run; each with its stop condition, the observer's records and
+ * the sync points where a checkpoint continues bit for bit.
+ *
+ * A sync point is a forced neighbour rebuild between two steps: after it the
+ * grain order, lists and histories depend only on the state, not on the
+ * history of rebuilds, so a state saved there and restored continues exactly
+ * like the run that saved it. Sync points come at every stage boundary
+ * (before the stage's action, so a packing saved there can serve a sweep over
+ * piston weights) and every numerics.sync_every steps. */
+#include <math.h>
+#include <string.h>
+
+#include "sim_internal.h"
+
+const char *gr_stage_label(const GrSim *sim)
+{
+    int k = sim->run.stage;
+    if (k < 0 || k >= sim->scene.nstages)
+        return "end";
+    return sim->scene.stages[k].name;
+}
+
+static GrStatus observer_said(int rc, GrError *err)
+{
+    if (!rc)
+        return GR_OK;
+    if (err && err->code != GR_OK)
+        return err->code;
+    return gr_error_set(err, GR_ERR_INTERRUPTED, NULL, "the run was stopped by its observer");
+}
+
+static GrStatus emit_event(GrSim *sim, const GrObserver *obs, GrEventType type, const char *reason,
+                           GrError *err)
+{
+    if (!obs || !obs->on_event)
+        return GR_OK;
+    int k = sim->run.stage;
+    const GrStage *st = k < sim->scene.nstages ? &sim->scene.stages[k] : NULL;
+    GrStageEvent ev = {.type = type,
+                       .stage = k,
+                       .name = st ? st->name : "end",
+                       .stage_type = st ? st->type : GR_STAGE_RUN,
+                       .step = sim->run.step,
+                       .time = sim->run.time,
+                       .reason = reason,
+                       .packing = NULL};
+    if (type == GR_EVENT_STAGE_BEGIN && st && st->type == GR_STAGE_DISCHARGE &&
+        sim->run.have_packing)
+        ev.packing = &sim->run.packing;
+    gr_error_clear(err);
+    return observer_said(obs->on_event(obs->user, &ev, err), err);
+}
+
+static GrStatus sync_point(GrSim *sim, const GrObserver *obs, GrError *err)
+{
+    GrStatus st = gr_neigh_rebuild(sim, err);
+    if (st != GR_OK)
+        return st;
+    sim->run.last_sync_step = sim->run.step;
+    if (!obs || !obs->on_sync)
+        return GR_OK;
+    gr_error_clear(err);
+    return observer_said(obs->on_sync(obs->user, sim, err), err);
+}
+
+static GrStatus series_sample(GrSim *sim, const GrObserver *obs, GrError *err)
+{
+    if (!obs || !obs->on_series)
+        return GR_OK;
+    const GrSiloInfo *si = &sim->silo;
+    /* wall_force is the grains' force on the wall: the base is pushed down */
+    double push = sim->base_wall >= 0 ? -sim->wall_force[sim->base_wall][2] : 0.0;
+    double area =
+        M_PI * (si->silo_radius * si->silo_radius - si->orifice_radius * si->orifice_radius);
+    long active = 0;
+    for (long i = 0; i < sim->s.n; i++)
+        active += !GR_GONE(sim->s.pos[i]);
+    GrSeriesRecord r = {
+        .step = sim->run.step,
+        .time = sim->run.time,
+        .stage = sim->run.stage,
+        .grains = active,
+        .grains_in_silo = gr_grains_in_silo(sim),
+        .discharged = sim->run.discharged,
+        .kinetic_energy = gr_kinetic_energy(sim),
+        .bottom_force = push,
+        .bottom_pressure = area > 0 ? push / area : 0.0,
+        .piston_z = sim->piston.active ? sim->piston.z : NAN,
+        .piston_v = sim->piston.active ? sim->piston.v : NAN,
+        .piston_force = sim->piston.active ? sim->piston.f : NAN,
+        .max_overlap = si->grain_diameter > 0 ? sim->run.max_overlap_acc / si->grain_diameter : 0.0,
+        .contacts = sim->contacts};
+    sim->run.max_overlap_acc = 0.0;
+    gr_error_clear(err);
+    return observer_said(obs->on_series(obs->user, &r, err), err);
+}
+
+/* Stage actions at the beginning of a stage. Returns 1 for an instant stage. */
+static GrStatus begin_stage(GrSim *sim, const GrObserver *obs, int *instant, GrError *err)
+{
+    GrRun *run = &sim->run;
+    const GrStage *st = &sim->scene.stages[run->stage];
+    run->stage_begun = 1;
+    run->stage_t0 = run->time;
+    *instant = 0;
+    switch (st->type) {
+    case GR_STAGE_ADD_PISTON: {
+        const GrWall *w = &sim->scene.walls[st->wall];
+        double top = sim->silo.base_z;
+        for (long i = 0; i < sim->s.n; i++)
+            if (!GR_GONE(sim->s.pos[i]))
+                top = fmax(top, sim->s.pos[i].z + sim->s.pos[i].w);
+        sim->piston.wall = st->wall;
+        sim->piston.mass = w->mass;
+        sim->piston.z = top + st->gap;
+        sim->piston.v = 0.0;
+        sim->piston.f = 0.0;
+        sim->piston.active = 1;
+        sim->force_rebuild = 1;
+        *instant = 1;
+        break;
+    }
+    case GR_STAGE_REMOVE_PLUG:
+        sim->plugged[st->wall] = 0;
+        sim->force_rebuild = 1;
+        *instant = 1;
+        break;
+    case GR_STAGE_DISCHARGE:
+        run->packing = gr_packing_measure(sim);
+        run->have_packing = 1;
+        run->grains_at_start = gr_grains_in_silo(sim);
+        run->last_exit_time = run->time;
+        if (sim->silo.has_silo && sim->scene.outputs.bin_size > 0) {
+            double b = sim->scene.outputs.bin_size;
+            run->fields_nr = (long)ceil(sim->silo.silo_radius / b - 1e-9);
+            double top = run->packing.fill_height;
+            if (sim->piston.active)
+                top = sim->piston.z - sim->silo.base_z;
+            run->fields_nz = (long)ceil(top / b) + 2;
+            run->fields_z0 = sim->silo.base_z;
+        }
+        break;
+    case GR_STAGE_SETTLE:
+        run->settle_ke0 = gr_kinetic_energy(sim);
+        break;
+    default:
+        break;
+    }
+    GrStatus s = emit_event(sim, obs, GR_EVENT_STAGE_BEGIN, NULL, err);
+    if (s != GR_OK)
+        return s;
+    if (*instant)
+        return emit_event(sim, obs, GR_EVENT_STAGE_END, "instant", err);
+    return GR_OK;
+}
+
+/* The stage's stop condition; NULL while it goes on. */
+static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus *fail)
+{
+    GrRun *run = &sim->run;
+    const GrStage *st = &sim->scene.stages[run->stage];
+    double elapsed = run->time - run->stage_t0;
+    *timeout = 0;
+    *fail = GR_OK;
+    switch (st->type) {
+    case GR_STAGE_FILL:
+        if (run->step % 50 == 0) {
+            int any;
+            GrStatus s = gr_fill_step(sim, &any, err);
+            if (s != GR_OK) {
+                *fail = s;
+                return "error";
+            }
+            if (!any && gr_fill_done(sim))
+                return "condition";
+        }
+        break;
+    case GR_STAGE_SETTLE:
+        if (run->step % 100 == 0) {
+            long n = 0;
+            for (long i = 0; i < sim->s.n; i++)
+                n += !GR_GONE(sim->s.pos[i]);
+            double ke = gr_kinetic_energy(sim);
+            const GrPiston *p = &sim->piston;
+            int piston_ok = 1;
+            if (p->active) {
+                ke += 0.5 * p->mass * p->v * p->v;
+                /* laid with a gap: not settled before it rests on the grains */
+                piston_ok = p->f > 0.5 * p->mass * fabs(sim->gravity[2]);
+            }
+            run->settle_ke = n ? ke / (double)n : 0.0;
+            if (piston_ok && (n == 0 || ke / (double)n < st->ke_per_grain))
+                return "condition";
+        }
+        break;
+    case GR_STAGE_DISCHARGE:
+        if (run->step % 20 == 0) {
+            long in = gr_grains_in_silo(sim);
+            run->in_silo = in;
+            if (in <= st->grains_left)
+                return "condition";
+            if (st->stall_time > 0 && run->time - run->last_exit_time > st->stall_time)
+                return "stall";
+        }
+        break;
+    case GR_STAGE_RUN:
+        if (elapsed >= st->max_time - 0.5 * sim->dt)
+            return "condition";
+        break;
+    default:
+        return "instant";
+    }
+    if (st->max_time > 0 && elapsed >= st->max_time - 0.5 * sim->dt) {
+        *timeout = 1;
+        return "max_time";
+    }
+    return NULL;
+}
+
+static double stage_fraction(const GrSim *sim)
+{
+    const GrRun *run = &sim->run;
+    if (run->stage >= sim->scene.nstages)
+        return 1.0;
+    const GrStage *st = &sim->scene.stages[run->stage];
+    double f = 0.0;
+    double tf = st->max_time > 0 ? (run->time - run->stage_t0) / st->max_time : 0.0;
+    switch (st->type) {
+    case GR_STAGE_FILL:
+        f = sim->scene.fill.count ? (double)run->inserted / (double)sim->scene.fill.count : 1.0;
+        break;
+    case GR_STAGE_SETTLE:
+        if (run->settle_ke0 > st->ke_per_grain && run->settle_ke > 0) {
+            long n = sim->s.n > 0 ? sim->s.n : 1;
+            double k0 = run->settle_ke0 / (double)n;
+            f = log(k0 / run->settle_ke) / log(k0 / st->ke_per_grain);
+        }
+        break;
+    case GR_STAGE_DISCHARGE:
+        if (run->grains_at_start > 0)
+            f = 1.0 - (double)(run->in_silo - st->grains_left) /
+                          (double)(run->grains_at_start - st->grains_left);
+        break;
+    default:
+        f = tf;
+    }
+    if (tf > f)
+        f = tf;
+    return f < 0 ? 0 : (f > 1 ? 1 : f);
+}
+
+/* Rough weights of the stages in wall time, for the run's overall fraction. */
+static double stage_weight(GrStageType t)
+{
+    switch (t) {
+    case GR_STAGE_FILL:
+        return 3.0;
+    case GR_STAGE_SETTLE:
+        return 2.0;
+    case GR_STAGE_DISCHARGE:
+        return 5.0;
+    case GR_STAGE_RUN:
+        return 3.0;
+    default:
+        return 0.0;
+    }
+}
+
+typedef struct ProgressClock {
+    double t_start, t_last;
+    double psteps_last;
+} ProgressClock;
+
+static GrStatus progress(GrSim *sim, const GrObserver *obs, ProgressClock *pc, int final,
+                         GrError *err)
+{
+    if (!obs || !obs->on_progress)
+        return GR_OK;
+    double now = gr_wall_seconds();
+    double interval = obs->progress_interval_s > 0 ? obs->progress_interval_s : 1.0;
+    if (!final && now - pc->t_last < interval)
+        return GR_OK;
+    double total = 0, done = 0;
+    for (int k = 0; k < sim->scene.nstages; k++) {
+        double w = stage_weight(sim->scene.stages[k].type);
+        total += w;
+        if (k < sim->run.stage)
+            done += w;
+        else if (k == sim->run.stage)
+            done += w * stage_fraction(sim);
+    }
+    double frac = total > 0 ? done / total : 1.0;
+    if (final)
+        frac = 1.0;
+    double wall = now - pc->t_start;
+    double rate =
+        now > pc->t_last ? (sim->run.particle_steps - pc->psteps_last) / (now - pc->t_last) : 0.0;
+    GrProgress p = {.stage = sim->run.stage,
+                    .stage_name = gr_stage_label(sim),
+                    .nstages = sim->scene.nstages,
+                    .stage_fraction = stage_fraction(sim),
+                    .fraction = frac,
+                    .step = sim->run.step,
+                    .time = sim->run.time,
+                    .grains = sim->s.n,
+                    .grains_in_silo = gr_grains_in_silo(sim),
+                    .particle_steps_per_s = rate,
+                    .eta_s = frac > 0.01 && !final ? wall * (1.0 - frac) / frac : (final ? 0 : -1),
+                    .wall_s = wall,
+                    .stage_seconds = sim->pipe_s};
+    pc->t_last = now;
+    pc->psteps_last = sim->run.particle_steps;
+    gr_error_clear(err);
+    return observer_said(obs->on_progress(obs->user, &p, err), err);
+}
+
+GrStatus gr_stages_run(GrSim *sim, const GrObserver *obs, long limit, GrError *err)
+{
+    GrRun *run = &sim->run;
+    const GrOutputs *out = &sim->scene.outputs;
+    ProgressClock pc = {gr_wall_seconds(), gr_wall_seconds(), run->particle_steps};
+    long done = 0;
+    long sync_every = sim->scene.numerics.sync_every > 0 ? sim->scene.numerics.sync_every : 10000;
+    GrStatus s;
+
+    for (;;) {
+        if (limit >= 0 && done >= limit)
+            break;
+        if (run->stage >= sim->scene.nstages) {
+            if (limit < 0)
+                break;
+            s = gr_step(sim, err);
+            if (s != GR_OK)
+                return s;
+            run->particle_steps += (double)sim->s.n;
+            done++;
+            continue;
+        }
+        if (!run->stage_begun) {
+            s = sync_point(sim, obs, err);
+            if (s != GR_OK)
+                return s;
+            int instant;
+            s = begin_stage(sim, obs, &instant, err);
+            if (s != GR_OK)
+                return s;
+            if (instant) {
+                run->stage++;
+                run->stage_begun = 0;
+                continue;
+            }
+        } else if (run->step % sync_every == 0 && run->step != run->last_sync_step) {
+            s = sync_point(sim, obs, err);
+            if (s != GR_OK)
+                return s;
+        }
+
+        const GrStage *st = &sim->scene.stages[run->stage];
+        int discharging = st->type == GR_STAGE_DISCHARGE;
+        int field_due = discharging && out->field_every > 0 &&
+                        (run->step + 1) % out->field_every == 0 && obs && obs->on_field;
+        sim->want_virial = field_due;
+
+        s = gr_step(sim, err);
+        if (s != GR_OK)
+            return s;
+        run->particle_steps += (double)sim->s.n;
+        done++;
+
+        if (out->series_interval <= 0 || run->time >= run->next_series - 0.5 * sim->dt) {
+            s = series_sample(sim, obs, err);
+            if (s != GR_OK)
+                return s;
+            if (out->series_interval > 0)
+                while (run->next_series <= run->time + 0.5 * sim->dt)
+                    run->next_series += out->series_interval;
+        }
+        if (field_due) {
+            s = gr_fields_emit(sim, obs, err);
+            if (s != GR_OK)
+                return s;
+        }
+        if (out->particles_every > 0 && run->step % out->particles_every == 0 &&
+            (discharging || out->particles_all_stages)) {
+            s = gr_particles_emit(sim, obs, err);
+            if (s != GR_OK)
+                return s;
+        }
+        if ((run->step & 63) == 0) {
+            s = progress(sim, obs, &pc, 0, err);
+            if (s != GR_OK)
+                return s;
+        }
+
+        int timeout;
+        GrStatus fail;
+        const char *why = stage_check(sim, &timeout, err, &fail);
+        if (fail != GR_OK)
+            return fail;
+        if (why) {
+            if (timeout && st->timeout_is_error)
+                return gr_error_set(err, GR_ERR_STAGE, NULL,
+                                    "stage %s did not reach its stop condition within its "
+                                    "max_time of %g s (t = %.6g s, step %ld)",
+                                    st->name, st->max_time, run->time, run->step);
+            s = emit_event(sim, obs, GR_EVENT_STAGE_END, why, err);
+            if (s != GR_OK)
+                return s;
+            run->stage++;
+            run->stage_begun = 0;
+        }
+    }
+    if (run->stage >= sim->scene.nstages && limit < 0) {
+        s = series_sample(sim, obs, err);
+        if (s != GR_OK)
+            return s;
+        s = emit_event(sim, obs, GR_EVENT_RUN_END, "end", err);
+        if (s != GR_OK)
+            return s;
+        s = progress(sim, obs, &pc, 1, err);
+        if (s != GR_OK)
+            return s;
+    }
+    return GR_OK;
+}

@@ -1,0 +1,523 @@
+/* Save and restore: a GrState holds everything a run needs to continue bit for
+ * bit (grains in the engine's order, their last forces, contact histories
+ * keyed by grain ids, the piston, the stage machine and the random stream),
+ * and a hash of the scene parts it depends on. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sim_internal.h"
+
+/* ---- hashing ------------------------------------------------------------ */
+
+typedef struct Fnv {
+    uint64_t h;
+} Fnv;
+
+static void fnv_bytes(Fnv *f, const void *p, size_t n)
+{
+    const unsigned char *b = p;
+    for (size_t i = 0; i < n; i++) {
+        f->h ^= b[i];
+        f->h *= 0x100000001b3ull;
+    }
+}
+
+static void fnv_d(Fnv *f, double x)
+{
+    if (x == 0.0)
+        x = 0.0; /* -0 and +0 hash alike */
+    fnv_bytes(f, &x, sizeof x);
+}
+
+static void fnv_i(Fnv *f, int64_t x)
+{
+    fnv_bytes(f, &x, sizeof x);
+}
+
+static void hash_wall(Fnv *f, const GrWall *w, int with_mass)
+{
+    fnv_i(f, w->type);
+    fnv_i(f, w->material);
+    for (int a = 0; a < 3; a++) {
+        fnv_d(f, w->point[a]);
+        fnv_d(f, w->normal[a]);
+    }
+    fnv_d(f, w->center[0]);
+    fnv_d(f, w->center[1]);
+    fnv_d(f, w->radius);
+    fnv_d(f, w->z_min);
+    fnv_d(f, w->z_max);
+    fnv_d(f, w->z);
+    fnv_d(f, w->orifice_radius);
+    fnv_i(f, w->plugged);
+    fnv_i(f, w->active_at_start);
+    fnv_d(f, w->z_start);
+    if (with_mass)
+        fnv_d(f, w->mass);
+}
+
+static void hash_stage(Fnv *f, const GrStage *s)
+{
+    fnv_i(f, s->type);
+    fnv_d(f, s->max_time);
+    fnv_d(f, s->ke_per_grain);
+    fnv_i(f, s->grains_left);
+    fnv_d(f, s->stall_time);
+    fnv_i(f, s->timeout_is_error);
+    fnv_i(f, s->wall);
+    fnv_d(f, s->gap);
+}
+
+/* The scene parts a state saved in stage `stage` depends on. The piston's
+ * mass enters only once the piston is on the grains. */
+static uint64_t scene_hash(const GrScene *sc, int stage, int begun, int piston_active)
+{
+    Fnv f = {0xcbf29ce484222325ull};
+    fnv_i(f.h ? &f : &f, sc->seed);
+    for (int a = 0; a < 3; a++)
+        fnv_d(&f, sc->gravity[a]);
+    fnv_i(&f, sc->nmaterials);
+    for (int m = 0; m < sc->nmaterials; m++) {
+        fnv_d(&f, sc->materials[m].youngs_modulus);
+        fnv_d(&f, sc->materials[m].poisson_ratio);
+        fnv_d(&f, sc->materials[m].density);
+        for (int k = 0; k < sc->nmaterials; k++) {
+            fnv_d(&f, sc->laws[m][k].restitution);
+            fnv_d(&f, sc->laws[m][k].friction);
+        }
+    }
+    const GrFill *fl = &sc->fill;
+    fnv_i(&f, fl->count);
+    fnv_i(&f, fl->material);
+    fnv_d(&f, fl->diameter);
+    fnv_d(&f, fl->diameter_spread);
+    fnv_d(&f, fl->center[0]);
+    fnv_d(&f, fl->center[1]);
+    fnv_d(&f, fl->radius);
+    fnv_d(&f, fl->z_min);
+    fnv_d(&f, fl->height);
+    fnv_d(&f, fl->packing_fraction);
+    fnv_d(&f, fl->velocity);
+    fnv_i(&f, fl->follow_surface);
+    fnv_i(&f, sc->grains.n);
+    for (long i = 0; i < sc->grains.n; i++) {
+        for (int a = 0; a < 3; a++) {
+            fnv_d(&f, sc->grains.position[3 * i + a]);
+            fnv_d(&f, sc->grains.velocity[3 * i + a]);
+        }
+        fnv_d(&f, sc->grains.diameter[i]);
+        fnv_i(&f, sc->grains.material[i]);
+    }
+    fnv_i(&f, sc->nwalls);
+    for (int w = 0; w < sc->nwalls; w++)
+        hash_wall(&f, &sc->walls[w], sc->walls[w].type != GR_WALL_PISTON || piston_active);
+    const GrNumerics *nu = &sc->numerics;
+    fnv_d(&f, nu->dt);
+    fnv_d(&f, nu->skin);
+    fnv_d(&f, nu->exit_depth);
+    fnv_i(&f, nu->sync_every);
+    int upto = stage + (begun ? 1 : 0);
+    if (upto > sc->nstages)
+        upto = sc->nstages;
+    for (int k = 0; k < upto; k++)
+        hash_stage(&f, &sc->stages[k]);
+    return f.h;
+}
+
+uint64_t gr_scene_state_hash(const GrScene *scene, int stage)
+{
+    int piston = 0;
+    for (int w = 0; w < scene->nwalls; w++)
+        piston |= scene->walls[w].type == GR_WALL_PISTON && scene->walls[w].active_at_start;
+    for (int k = 0; k < stage && k < scene->nstages; k++)
+        piston |= scene->stages[k].type == GR_STAGE_ADD_PISTON;
+    return scene_hash(scene, stage, 0, piston);
+}
+
+uint64_t gr_sim_state_hash(const GrSim *sim)
+{
+    /* in id order, so the engine's internal order does not matter */
+    const GrStore *s = &sim->s;
+    long n = s->n;
+    int64_t maxid = -1;
+    for (long i = 0; i < n; i++)
+        if (!GR_GONE(s->pos[i]) && s->id[i] > maxid)
+            maxid = s->id[i];
+    long *where = malloc((size_t)(maxid + 2) * sizeof *where);
+    Fnv f = {0xcbf29ce484222325ull};
+    if (!where)
+        return 0;
+    for (int64_t k = 0; k <= maxid; k++)
+        where[k] = -1;
+    for (long i = 0; i < n; i++)
+        if (!GR_GONE(s->pos[i]))
+            where[s->id[i]] = i;
+    for (int64_t k = 0; k <= maxid; k++) {
+        long i = where[k];
+        if (i < 0)
+            continue;
+        fnv_i(&f, k);
+        fnv_bytes(&f, &s->pos[i], sizeof s->pos[i]);
+        fnv_bytes(&f, &s->vel[i], sizeof s->vel[i]);
+        if (s->omg)
+            fnv_bytes(&f, &s->omg[i], sizeof s->omg[i]);
+    }
+    free(where);
+    if (sim->piston.active) {
+        fnv_d(&f, sim->piston.z);
+        fnv_d(&f, sim->piston.v);
+    }
+    fnv_d(&f, sim->run.time);
+    return f.h;
+}
+
+/* ---- the opaque counters ---------------------------------------------- */
+
+enum {
+    I_STAGE,
+    I_BEGUN,
+    I_STEP,
+    I_INSERTED,
+    I_BATCH_FIRST,
+    I_BATCH_ACTIVE,
+    I_NEXT_ID,
+    I_RNG0,
+    I_RNG1,
+    I_RNG2,
+    I_RNG3,
+    I_DISCHARGED,
+    I_AT_START,
+    I_FNR,
+    I_FNZ,
+    I_HAVE_PACKING,
+    I_PISTON_ACTIVE,
+    I_PISTON_WALL,
+    I_PLUGGED,
+    I_LAST_SYNC,
+    I_IN_SILO,
+    I_PK_GRAINS,
+    I_COUNT
+};
+enum {
+    R_T0,
+    R_TIME,
+    R_BATCH_FLOOR,
+    R_LAST_EXIT,
+    R_NEXT_SERIES,
+    R_FZ0,
+    R_MAXOV,
+    R_PZ,
+    R_PV,
+    R_PF,
+    R_PMASS,
+    R_PK_H,
+    R_PK_RHO,
+    R_PK_PHI,
+    R_PK_QB,
+    R_PK_PM,
+    R_KE0,
+    R_KE,
+    R_PSTEPS,
+    R_COUNT
+};
+_Static_assert((int)I_COUNT <= (int)GR_STATE_NINT, "state ints");
+_Static_assert((int)R_COUNT <= (int)GR_STATE_NREAL, "state reals");
+
+void gr_state_free(GrState *st)
+{
+    if (!st)
+        return;
+    free(st->id);
+    free(st->position);
+    free(st->velocity);
+    free(st->angular_velocity);
+    free(st->force);
+    free(st->torque);
+    free(st->radius);
+    free(st->material);
+    free(st->pair_a);
+    free(st->pair_b);
+    free(st->pair_xi);
+    free(st->wall_grain);
+    free(st->wall_index);
+    free(st->wall_xi);
+    free(st->exit_time);
+    memset(st, 0, sizeof *st);
+}
+
+GrStatus gr_sim_save(const GrSim *sim, GrState *out, GrError *err)
+{
+    memset(out, 0, sizeof *out);
+    const GrStore *s = &sim->s;
+    const GrNeigh *nb = &sim->nb;
+    const GrRun *run = &sim->run;
+    long n = 0;
+    for (long i = 0; i < s->n; i++)
+        n += !GR_GONE(s->pos[i]);
+    long np = 0;
+    if (sim->rotation && nb->start)
+        for (long k = 0; k < nb->npairs; k++)
+            np += nb->xi[3 * k] != 0 || nb->xi[3 * k + 1] != 0 || nb->xi[3 * k + 2] != 0;
+    long nw = 0;
+    for (long k = 0; k < nb->nhits; k++)
+        nw += nb->hits[k].xi[0] != 0 || nb->hits[k].xi[1] != 0 || nb->hits[k].xi[2] != 0;
+    size_t n3 = (size_t)(n ? n : 1) * 3;
+    out->n = n;
+    out->id = malloc((n ? n : 1) * sizeof *out->id);
+    out->position = malloc(n3 * sizeof(double));
+    out->velocity = malloc(n3 * sizeof(double));
+    out->angular_velocity = calloc(n3, sizeof(double));
+    out->force = malloc(n3 * sizeof(double));
+    out->torque = calloc(n3, sizeof(double));
+    out->radius = malloc((n ? n : 1) * sizeof(double));
+    out->material = malloc((n ? n : 1) * sizeof(int32_t));
+    out->npairs = np;
+    out->pair_a = malloc((np ? np : 1) * sizeof(int64_t));
+    out->pair_b = malloc((np ? np : 1) * sizeof(int64_t));
+    out->pair_xi = malloc((np ? np : 1) * 3 * sizeof(double));
+    out->nwall = nw;
+    out->wall_grain = malloc((nw ? nw : 1) * sizeof(int64_t));
+    out->wall_index = malloc((nw ? nw : 1) * sizeof(int32_t));
+    out->wall_xi = malloc((nw ? nw : 1) * 3 * sizeof(double));
+    out->nexits = sim->nexits;
+    out->exit_time = malloc((sim->nexits ? sim->nexits : 1) * sizeof(double));
+    if (!out->id || !out->position || !out->velocity || !out->angular_velocity || !out->force ||
+        !out->torque || !out->radius || !out->material || !out->pair_a || !out->pair_b ||
+        !out->pair_xi || !out->wall_grain || !out->wall_index || !out->wall_xi || !out->exit_time) {
+        gr_state_free(out);
+        return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the saved state");
+    }
+    long c = 0;
+    for (long i = 0; i < s->n; i++) {
+        const GrV4 p = s->pos[i];
+        if (GR_GONE(p))
+            continue;
+        out->id[c] = s->id[i];
+        double *x = &out->position[3 * c], *v = &out->velocity[3 * c], *f = &out->force[3 * c];
+        x[0] = p.x, x[1] = p.y, x[2] = p.z;
+        v[0] = s->vel[i].x, v[1] = s->vel[i].y, v[2] = s->vel[i].z;
+        f[0] = s->frc[i].x, f[1] = s->frc[i].y, f[2] = s->frc[i].z;
+        if (s->omg) {
+            double *w = &out->angular_velocity[3 * c], *t = &out->torque[3 * c];
+            w[0] = s->omg[i].x, w[1] = s->omg[i].y, w[2] = s->omg[i].z;
+            t[0] = s->trq[i].x, t[1] = s->trq[i].y, t[2] = s->trq[i].z;
+        }
+        out->radius[c] = p.w;
+        out->material[c] = s->mat[i];
+        c++;
+    }
+    c = 0;
+    if (np)
+        for (long i = 0; i < nb->nlist_grains; i++)
+            for (int32_t k = nb->start[i]; k < nb->start[i + 1]; k++) {
+                const double *x = &nb->xi[3 * k];
+                if (x[0] == 0 && x[1] == 0 && x[2] == 0)
+                    continue;
+                out->pair_a[c] = s->id[i];
+                out->pair_b[c] = s->id[nb->j[k]];
+                memcpy(&out->pair_xi[3 * c], x, 3 * sizeof *x);
+                c++;
+            }
+    c = 0;
+    for (long k = 0; k < nb->nhits; k++) {
+        const GrWallHit *h = &nb->hits[k];
+        if (h->xi[0] == 0 && h->xi[1] == 0 && h->xi[2] == 0)
+            continue;
+        out->wall_grain[c] = s->id[h->grain];
+        out->wall_index[c] = h->wall;
+        memcpy(&out->wall_xi[3 * c], h->xi, sizeof h->xi);
+        c++;
+    }
+    memcpy(out->exit_time, sim->exit_time, (size_t)sim->nexits * sizeof(double));
+
+    uint64_t *I = out->ints;
+    double *R = out->reals;
+    I[I_STAGE] = (uint64_t)run->stage;
+    I[I_BEGUN] = (uint64_t)run->stage_begun;
+    I[I_STEP] = (uint64_t)run->step;
+    I[I_INSERTED] = (uint64_t)run->inserted;
+    I[I_BATCH_FIRST] = (uint64_t)run->batch_first;
+    I[I_BATCH_ACTIVE] = (uint64_t)run->batch_active;
+    I[I_NEXT_ID] = (uint64_t)run->next_id;
+    for (int k = 0; k < 4; k++)
+        I[I_RNG0 + k] = run->rng[k];
+    I[I_DISCHARGED] = (uint64_t)run->discharged;
+    I[I_AT_START] = (uint64_t)run->grains_at_start;
+    I[I_FNR] = (uint64_t)run->fields_nr;
+    I[I_FNZ] = (uint64_t)run->fields_nz;
+    I[I_HAVE_PACKING] = (uint64_t)run->have_packing;
+    I[I_PISTON_ACTIVE] = (uint64_t)sim->piston.active;
+    I[I_PISTON_WALL] = (uint64_t)(int64_t)sim->piston.wall;
+    uint64_t plug = 0;
+    for (int w = 0; w < sim->scene.nwalls; w++)
+        plug |= (uint64_t)(sim->plugged[w] != 0) << w;
+    I[I_PLUGGED] = plug;
+    I[I_LAST_SYNC] = (uint64_t)(int64_t)run->last_sync_step;
+    I[I_IN_SILO] = (uint64_t)run->in_silo;
+    I[I_PK_GRAINS] = (uint64_t)run->packing.grains;
+    R[R_T0] = run->stage_t0;
+    R[R_TIME] = run->time;
+    R[R_BATCH_FLOOR] = run->batch_floor;
+    R[R_LAST_EXIT] = run->last_exit_time;
+    R[R_NEXT_SERIES] = run->next_series;
+    R[R_FZ0] = run->fields_z0;
+    R[R_MAXOV] = run->max_overlap_acc;
+    R[R_PZ] = sim->piston.z;
+    R[R_PV] = sim->piston.v;
+    R[R_PF] = sim->piston.f;
+    R[R_PMASS] = sim->piston.mass;
+    R[R_PK_H] = run->packing.fill_height;
+    R[R_PK_RHO] = run->packing.bulk_density;
+    R[R_PK_PHI] = run->packing.solid_fraction;
+    R[R_PK_QB] = run->packing.beverloo_rate;
+    R[R_PK_PM] = run->packing.piston_mass;
+    R[R_KE0] = run->settle_ke0;
+    R[R_KE] = run->settle_ke;
+    R[R_PSTEPS] = run->particle_steps;
+    out->scene_hash = scene_hash(&sim->scene, run->stage, run->stage_begun, sim->piston.active);
+    return GR_OK;
+}
+
+GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrState *st,
+                      GrError *err)
+{
+    const uint64_t *I = st->ints;
+    const double *R = st->reals;
+    int stage = (int)I[I_STAGE], begun = (int)I[I_BEGUN];
+    if (stage < 0 || stage > scene->nstages) {
+        gr_error_set(err, GR_ERR_MISMATCH, NULL,
+                     "the saved state is at stage %d but the scene has %d stages", stage,
+                     scene->nstages);
+        return NULL;
+    }
+    uint64_t h = scene_hash(scene, stage, begun, (int)I[I_PISTON_ACTIVE]);
+    if (h != st->scene_hash) {
+        gr_error_set(err, GR_ERR_MISMATCH, NULL,
+                     "the saved state does not belong to this scene: materials, grains, walls, "
+                     "numerics or the stages before stage %d differ",
+                     stage);
+        return NULL;
+    }
+    GrSim *sim = gr_sim_alloc(scene, opt, err);
+    if (!sim)
+        return NULL;
+    if (st->n > sim->s.cap) {
+        gr_error_set(err, GR_ERR_MISMATCH, NULL, "the saved state has more grains than the scene");
+        gr_sim_free(sim);
+        return NULL;
+    }
+    GrStore *s = &sim->s;
+    for (long i = 0; i < st->n; i++) {
+        long k =
+            gr_store_add(sim, &st->position[3 * i], &st->velocity[3 * i],
+                         &st->angular_velocity[3 * i], st->radius[i], st->material[i], st->id[i]);
+        s->frc[k] = (GrV4){st->force[3 * i], st->force[3 * i + 1], st->force[3 * i + 2], 0.0};
+        if (s->trq)
+            s->trq[k] = (GrV4){st->torque[3 * i], st->torque[3 * i + 1], st->torque[3 * i + 2], 0};
+    }
+    GrRun *run = &sim->run;
+    run->stage = stage;
+    run->stage_begun = begun;
+    run->step = (long)I[I_STEP];
+    run->inserted = (long)I[I_INSERTED];
+    run->batch_first = (long)I[I_BATCH_FIRST];
+    run->batch_active = (int)I[I_BATCH_ACTIVE];
+    run->next_id = (int64_t)I[I_NEXT_ID];
+    for (int k = 0; k < 4; k++)
+        run->rng[k] = I[I_RNG0 + k];
+    run->discharged = (long)I[I_DISCHARGED];
+    run->grains_at_start = (long)I[I_AT_START];
+    run->fields_nr = (long)I[I_FNR];
+    run->fields_nz = (long)I[I_FNZ];
+    run->have_packing = (int)I[I_HAVE_PACKING];
+    run->last_sync_step = (long)(int64_t)I[I_LAST_SYNC];
+    run->in_silo = (long)I[I_IN_SILO];
+    run->packing.grains = (long)I[I_PK_GRAINS];
+    run->stage_t0 = R[R_T0];
+    run->time = R[R_TIME];
+    run->batch_floor = R[R_BATCH_FLOOR];
+    run->last_exit_time = R[R_LAST_EXIT];
+    run->next_series = R[R_NEXT_SERIES];
+    run->fields_z0 = R[R_FZ0];
+    run->max_overlap_acc = R[R_MAXOV];
+    run->packing.fill_height = R[R_PK_H];
+    run->packing.bulk_density = R[R_PK_RHO];
+    run->packing.solid_fraction = R[R_PK_PHI];
+    run->packing.beverloo_rate = R[R_PK_QB];
+    run->packing.piston_mass = R[R_PK_PM];
+    run->settle_ke0 = R[R_KE0];
+    run->settle_ke = R[R_KE];
+    run->particle_steps = R[R_PSTEPS];
+    sim->piston.active = (int)I[I_PISTON_ACTIVE];
+    sim->piston.wall = (int)(int64_t)I[I_PISTON_WALL];
+    sim->piston.z = R[R_PZ];
+    sim->piston.v = R[R_PV];
+    sim->piston.f = R[R_PF];
+    sim->piston.mass = R[R_PMASS];
+    for (int w = 0; w < sim->scene.nwalls; w++)
+        sim->plugged[w] = (int)((I[I_PLUGGED] >> w) & 1);
+    if (st->nexits > sim->exits_cap) {
+        gr_error_set(err, GR_ERR_MISMATCH, NULL, "the saved state has more exits than grains");
+        gr_sim_free(sim);
+        return NULL;
+    }
+    memcpy(sim->exit_time, st->exit_time, (size_t)st->nexits * sizeof(double));
+    sim->nexits = st->nexits;
+
+    /* Histories go through the carry buffers of the first rebuild, keyed by
+     * index in the store order (which is the saved order). */
+    int64_t maxid = -1;
+    for (long i = 0; i < s->n; i++)
+        maxid = s->id[i] > maxid ? s->id[i] : maxid;
+    long *where = malloc((size_t)(maxid + 2) * sizeof *where);
+    GrNeigh *nb = &sim->nb;
+    nb->carry = malloc((size_t)(st->npairs ? st->npairs : 1) * sizeof *nb->carry);
+    nb->wcarry = malloc((size_t)(st->nwall ? st->nwall : 1) * sizeof *nb->wcarry);
+    if (!where || !nb->carry || !nb->wcarry) {
+        free(where);
+        gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the restored histories");
+        gr_sim_free(sim);
+        return NULL;
+    }
+    nb->carry_cap = st->npairs ? st->npairs : 1;
+    nb->wcarry_cap = st->nwall ? st->nwall : 1;
+    for (int64_t k = 0; k <= maxid; k++)
+        where[k] = -1;
+    for (long i = 0; i < s->n; i++)
+        where[s->id[i]] = i;
+    long c = 0;
+    for (long k = 0; k < st->npairs; k++) {
+        int64_t a = st->pair_a[k], b = st->pair_b[k];
+        if (a < 0 || b < 0 || a > maxid || b > maxid || where[a] < 0 || where[b] < 0)
+            continue;
+        nb->carry[c++] =
+            (GrCarry){(int32_t)where[a],
+                      (int32_t)where[b],
+                      {st->pair_xi[3 * k], st->pair_xi[3 * k + 1], st->pair_xi[3 * k + 2]}};
+    }
+    nb->ncarry = c;
+    c = 0;
+    for (long k = 0; k < st->nwall; k++) {
+        int64_t g = st->wall_grain[k];
+        if (g < 0 || g > maxid || where[g] < 0)
+            continue;
+        GrWallHit hit = {(int32_t)where[g], st->wall_index[k], {0, 0, 0}, {0, 0, 0}};
+        memcpy(hit.xi, &st->wall_xi[3 * k], sizeof hit.xi);
+        nb->wcarry[c++] = hit;
+    }
+    nb->nwcarry = c;
+    free(where);
+    /* The first rebuild must take these carries as they are: it runs with no
+     * list yet, so collect_carry keeps them (see neighbour.c). */
+    nb->restored = 1;
+    if (gr_neigh_rebuild(sim, err) != GR_OK) {
+        gr_sim_free(sim);
+        return NULL;
+    }
+    /* a state is taken after its sync point's rebuild: the next loop turn must
+     * not sync again at this step */
+    run->last_sync_step = run->step;
+    (void)R;
+    return sim;
+}
