@@ -13,16 +13,23 @@
 
 #define MU 0.3
 #define E_N 0.95
-#define V_N 0.2 /* m/s normal approach speed: peak overlap ~1% of d keeps the */
-                /* lever arm R - delta/2 within 0.5% of R */
+/* Normal approach speeds (m/s). Grain-wall: peak overlap ~1% of d keeps the
+ * lever arm R - delta/2 within 0.5% of R. Grain-grain: the grains slide past
+ * each other during the contact, so the line of centres turns by about
+ * v_t t_c / d (0.03 rad at 0.2 m/s and 80 deg, 0.01 rad at 0.05 m/s); the
+ * outcome is read in the frame of the normal at peak overlap, where the
+ * rigid-body impulse acts, and the slower impact keeps the turn small. */
+#define V_N_WALL 0.2
+#define V_N_PAIR 0.05
 #define DT 1e-7
 
 typedef struct Oblique {
-    double e_n;        /* normal restitution */
-    double e_t;        /* tangential restitution of the centre (relative) velocity */
-    double spin;       /* R w / v_n of grain 0 (about the axis friction drives) */
-    double spin_other; /* same for grain 1 (grain-grain) */
-    double cp_ratio;   /* contact-point tangential velocity out / in */
+    double vin_n, vin_t; /* incoming normal and tangential relative speed (frame of the impulse) */
+    double e_n;          /* normal restitution */
+    double e_t;          /* tangential restitution of the centre (relative) velocity */
+    double spin;         /* R w / v_n of grain 0 (about the axis friction drives) */
+    double spin_other;   /* same for grain 1 (grain-grain) */
+    double cp_ratio;     /* contact-point tangential velocity out / in */
     int ok;
 } Oblique;
 
@@ -32,16 +39,16 @@ static Oblique oblique(int wall, double theta_deg)
     Oblique out = {0};
     const double r = PU_D / 2;
     double th = theta_deg * M_PI / 180;
-    double vt = V_N * tan(th);
+    double vn = wall ? V_N_WALL : V_N_PAIR, vt = vn * tan(th);
     char *grains;
     if (wall)
         grains = pu_printf("\"positions\": [[0, 0, %.17g]], \"velocities\": [[%.17g, 0, %.17g]]", r,
-                           vt, -V_N);
+                           vt, -vn);
     else
         /* normal along x, tangential along y, each grain carries half */
         grains = pu_printf("\"positions\": [[%.17g, 0, 0], [%.17g, 0, 0]],"
                            " \"velocities\": [[%.17g, %.17g, 0], [%.17g, %.17g, 0]]",
-                           -r, r, V_N / 2, vt / 2, -V_N / 2, -vt / 2);
+                           -r, r, vn / 2, vt / 2, -vn / 2, -vt / 2);
     char *json =
         pu_printf("{\"name\": \"oblique\", \"seed\": 1, \"gravity\": [0, 0, 0],"
                   " \"materials\": {\"glass\": {\"youngs_modulus\": %g, \"poisson_ratio\": %g,"
@@ -65,7 +72,8 @@ static Oblique oblique(int wall, double theta_deg)
         return out;
     GrGrain a, b;
     int started = 0;
-    for (long s = 1; s <= 20000; s++) {
+    double dmax = 0, nmid[3] = {1, 0, 0};
+    for (long s = 1; s <= 50000; s++) {
         if (pu_advance(p->sim, 1) != GR_OK || !pu_grain(p->sim, 0, &a))
             break;
         double delta;
@@ -75,7 +83,13 @@ static Oblique oblique(int wall, double theta_deg)
             if (!pu_grain(p->sim, 1, &b))
                 break;
             double dx[3] = {b.x[0] - a.x[0], b.x[1] - a.x[1], b.x[2] - a.x[2]};
-            delta = 2 * r - pu_norm(dx);
+            double len = pu_norm(dx);
+            delta = 2 * r - len;
+            if (delta > dmax) {
+                dmax = delta;
+                for (int k = 0; k < 3; k++)
+                    nmid[k] = dx[k] / len;
+            }
         }
         if (delta > 0)
             started = 1;
@@ -83,21 +97,27 @@ static Oblique oblique(int wall, double theta_deg)
             if (wall) {
                 /* friction along -x at the contact point below the centre spins +y;
                  * contact point velocity v_x - R w_y */
-                out.e_n = a.v[2] / V_N;
+                out.vin_n = vn;
+                out.vin_t = vt;
+                out.e_n = a.v[2] / vn;
                 out.e_t = a.v[0] / vt;
-                out.spin = r * a.w[1] / V_N;
+                out.spin = r * a.w[1] / vn;
                 out.cp_ratio = (a.v[0] - r * a.w[1]) / vt;
             } else {
-                /* grain 0 at -x moving +y relative: friction on it along -y at the
-                 * contact point +x spins it -z... w_z < 0 for both */
-                out.e_n = (b.v[0] - a.v[0]) / V_N;
-                out.e_t = (a.v[1] - b.v[1]) / vt;
-                out.spin = -r * a.w[2] / V_N;
-                out.spin_other = -r * b.w[2] / V_N;
-                /* contact point of 0 at +r x: v + w x (r x) has y part w_z r; of 1
-                 * at -r x: y part -w_z r */
-                double cp0 = a.v[1] + a.w[2] * r, cp1 = b.v[1] - b.w[2] * r;
-                out.cp_ratio = (cp0 - cp1) / vt;
+                /* frame of the normal n (from 0 to 1) at peak overlap, tangent
+                 * t = z x n; friction on grain 0 along -t spins both about -z */
+                double t[3] = {-nmid[1], nmid[0], 0};
+                double vin[3] = {vn, vt, 0};
+                double vr[3] = {a.v[0] - b.v[0], a.v[1] - b.v[1], a.v[2] - b.v[2]};
+                out.vin_n = pu_dot(vin, nmid);
+                out.vin_t = pu_dot(vin, t);
+                out.e_n = -pu_dot(vr, nmid) / out.vin_n;
+                out.e_t = pu_dot(vr, t) / out.vin_t;
+                out.spin = -r * a.w[2] / out.vin_n;
+                out.spin_other = -r * b.w[2] / out.vin_n;
+                /* contact points a + r n and b - r n: relative velocity along t is
+                 * vr.t + r (w_a + w_b) */
+                out.cp_ratio = (pu_dot(vr, t) + r * (a.w[2] + b.w[2])) / out.vin_t;
             }
             out.ok = 1;
             break;
@@ -107,30 +127,31 @@ static Oblique oblique(int wall, double theta_deg)
     return out;
 }
 
-static Oblique reference(int wall, double theta_deg);
+static Oblique reference(int wall, double vn, double vt);
 
 static void sliding_case(int wall, double theta)
 {
-    double tn = tan(theta * M_PI / 180);
-    printf("%s, theta = %g deg (tan %.3f, sliding above %.3f), mu = %g, e = %g\n",
-           wall ? "grain-wall" : "grain-grain", theta, tn, 3.5 * MU * (1 + E_N), MU, E_N);
     Oblique o = oblique(wall, theta);
     CHECK(o.ok, "impact at %g deg did not complete", theta);
     if (!o.ok)
         return;
+    double tn = o.vin_t / o.vin_n; /* in the frame of the impulse */
+    printf("%s, theta = %g deg (tan %.3f, sliding above %.3f), mu = %g, e = %g\n",
+           wall ? "grain-wall" : "grain-grain", theta, tn, 3.5 * MU * (1 + E_N), MU, E_N);
     CHECK_REL(o.e_n, E_N, 5e-3, "normal restitution");
     /* Rigid-body theory. The tangential spring must first load to mu F_n (a
      * short micro-slip phase), the Coulomb bound uses |F_n| of the whole normal
      * force (which is slightly negative at the very end), and the lever arm is
-     * R - delta/2: each is well under 1% here; 2% tolerance. */
-    CHECK_REL(o.e_t, 1 - MU * (1 + E_N) / tn, 2e-2, "tangential restitution e_t");
+     * R - delta/2: each is of order 0.1% here; 0.5% tolerance (the spin and the
+     * contact-point ratio, which add the rotation, 1% and 2%). */
+    CHECK_REL(o.e_t, 1 - MU * (1 + E_N) / tn, 5e-3, "tangential restitution e_t");
     double spin = (wall ? 2.5 : 1.25) * MU * (1 + E_N);
-    CHECK_REL(o.spin, spin, 3e-2, "spin R w / v_n");
+    CHECK_REL(o.spin, spin, 1e-2, "spin R w / v_n");
     if (!wall)
-        CHECK_REL(o.spin_other, spin, 3e-2, "spin R w / v_n of the other grain");
-    CHECK_REL(o.cp_ratio, 1 - 3.5 * MU * (1 + E_N) / tn, 5e-2,
+        CHECK_REL(o.spin_other, spin, 1e-2, "spin R w / v_n of the other grain");
+    CHECK_REL(o.cp_ratio, 1 - 3.5 * MU * (1 + E_N) / tn, 2e-2,
               "contact-point tangential velocity out/in");
-    Oblique ref = reference(wall, theta);
+    Oblique ref = reference(wall, o.vin_n, o.vin_t);
     CHECK_ABS(o.e_t, ref.e_t, 5e-3, "e_t vs direct integration of the law");
 }
 
@@ -141,15 +162,14 @@ static void sliding_case(int wall, double theta)
  * point's velocity may reverse, Maw-Barber-Fawcett), which rigid-body theory
  * cannot give; this direct integration can. A pair of equal grains is the same
  * problem with m/2 for the relative motion and I/2 for the sum of the two spins. */
-static Oblique reference(int wall, double theta_deg)
+static Oblique reference(int wall, double vn, double vt)
 {
     const double r = PU_D / 2, m = pu_grain_mass(PU_D, PU_RHO), inertia = 0.4 * m * r * r;
     const double me = wall ? m : m / 2, ie = wall ? inertia : inertia / 2, rs = wall ? r : r / 2;
     const double ys = pu_ystar_same(PU_Y, PU_NU);
     const double gs = 1.0 / (2 * 2 * (2 - PU_NU) * (1 + PU_NU) / PU_Y);
     const double beta = log(E_N) / sqrt(log(E_N) * log(E_N) + M_PI * M_PI);
-    double vt = V_N * tan(theta_deg * M_PI / 180);
-    double delta = 0, vx = vt, vz = -V_N, w = 0, xi = 0, fx = 0, fz = 0, tq = 0;
+    double delta = 0, vx = vt, vz = -vn, w = 0, xi = 0, fx = 0, fz = 0, tq = 0;
     int started = 0;
     for (long s = 0; s < 200000; s++) {
         vx += DT / 2 * fx / me;
@@ -186,22 +206,25 @@ static Oblique reference(int wall, double theta_deg)
             break;
     }
     /* w is the summed spin for a pair: each grain has w/2 */
-    return (Oblique){.e_n = vz / V_N,
+    return (Oblique){.vin_n = vn,
+                     .vin_t = vt,
+                     .e_n = vz / vn,
                      .e_t = vx / vt,
-                     .spin = (wall ? 1 : 0.5) * r * w / V_N,
+                     .spin = (wall ? 1 : 0.5) * r * w / vn,
                      .cp_ratio = (vx - r * w) / vt,
                      .ok = 1};
 }
 
 static void sticking_case(int wall, double theta)
 {
-    double tn = tan(theta * M_PI / 180);
-    printf("%s, theta = %g deg (tan %.3f, sticking below %.3f)\n",
-           wall ? "grain-wall" : "grain-grain", theta, tn, 3.5 * MU * (1 + E_N));
-    Oblique o = oblique(wall, theta), ref = reference(wall, theta);
+    Oblique o = oblique(wall, theta);
     CHECK(o.ok, "impact at %g deg did not complete", theta);
     if (!o.ok)
         return;
+    Oblique ref = reference(wall, o.vin_n, o.vin_t);
+    double tn = o.vin_t / o.vin_n; /* in the frame of the impulse */
+    printf("%s, theta = %g deg (tan %.3f, sticking below %.3f)\n",
+           wall ? "grain-wall" : "grain-grain", theta, tn, 3.5 * MU * (1 + E_N));
     CHECK_REL(o.e_n, E_N, 5e-3, "normal restitution");
     printf("  rigid rolling would give e_t 5/7 and a contact-point ratio 0\n");
     /* Theory bounds. The slip stops before the end: the contact point leaves
@@ -225,12 +248,13 @@ static void sticking_case(int wall, double theta)
 }
 
 /* Maw-Barber-Fawcett's signature: just below the sliding angle the contact
- * point leaves backwards (its tangential velocity reverses), and for grazing
- * incidence far below it it keeps most of its velocity (elastic tangential
- * rebound through a full spring oscillation). */
+ * point leaves backwards (its tangential velocity reverses),  while near-normal
+ * incidence (checked in sticking_case against the direct integration) lets it
+ * keep most of its velocity: the stiffer tangential spring completes most of an
+ * oscillation within the contact. */
 static void reversal_case(int wall)
 {
-    Oblique mid = oblique(wall, 45), ref = reference(wall, 45);
+    Oblique mid = oblique(wall, 45), ref = reference(wall, mid.vin_n, mid.vin_t);
     printf("%s, theta = 45 deg: contact-point ratio %.4f (direct integration %.4f)\n",
            wall ? "grain-wall" : "grain-grain", mid.cp_ratio, ref.cp_ratio);
     CHECK(mid.ok && mid.cp_ratio < -0.05, "no reversal of the contact point at 45 deg: %.4f",
