@@ -191,7 +191,8 @@ json_t *gr_scene_json_object(const GrScene *s)
     json_t *doc = json_object();
     if (!doc)
         return NULL;
-    set(doc, "name", json_string(s->name), &bad);
+    if (s->name[0])
+        set(doc, "name", json_string(s->name), &bad);
     set(doc, "seed", json_integer((json_int_t)s->seed), &bad);
     set(doc, "gravity", vec(s->gravity, 3), &bad);
     set(doc, "materials", materials(s, &bad), &bad);
@@ -205,12 +206,15 @@ json_t *gr_scene_json_object(const GrScene *s)
     set(doc, "walls", walls, &bad);
     set(doc, "stages", stages, &bad);
     const GrOutputs *o = &s->outputs;
+    json_t *fields = json_pack("{s:I}", "every", (json_int_t)o->field_every);
+    /* A scene built in code may leave bin_size 0 when it records no fields. */
+    if (fields && o->bin_size > 0.0)
+        set(fields, "bin_size", json_real(o->bin_size), &bad);
     set(doc, "outputs",
-        json_pack("{s:f,s:{s:I,s:f},s:{s:I,s:b},s:f,s:{s:f,s:f}}", "series_interval",
-                  o->series_interval, "fields", "every", (json_int_t)o->field_every, "bin_size",
-                  o->bin_size, "particles", "every", (json_int_t)o->particles_every, "all_stages",
-                  o->particles_all_stages, "flow_window", o->flow_window, "beverloo", "c",
-                  o->beverloo_c, "k", o->beverloo_k),
+        json_pack("{s:f,s:o,s:{s:I,s:b},s:f,s:{s:f,s:f}}", "series_interval", o->series_interval,
+                  "fields", fields, "particles", "every", (json_int_t)o->particles_every,
+                  "all_stages", o->particles_all_stages, "flow_window", o->flow_window, "beverloo",
+                  "c", o->beverloo_c, "k", o->beverloo_k),
         &bad);
     const GrNumerics *n = &s->numerics;
     set(doc, "numerics",

@@ -18,6 +18,7 @@
 void gr_scene_default(GrScene *scene)
 {
     memset(scene, 0, sizeof *scene);
+    snprintf(scene->name, sizeof scene->name, "scene");
     scene->seed = 1;
     scene->gravity[2] = -9.81;
     scene->numerics.dt = 5e-6;
