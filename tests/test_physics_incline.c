@@ -2,7 +2,8 @@
  * at rest touching the plane: below the slip angle (tan(theta) < 3.5 mu) it
  * rolls without slipping with a = 5/7 g sin(theta); above it slides with
  * a = g (sin(theta) - mu cos(theta)) while friction spins it up at
- * dw/dt = 2.5 mu g cos(theta) / R. */
+ * dw/dt = 2.5 mu g cos(theta) / R. Angles on both sides close to the slip
+ * angle check that the regime changes where theory puts it. */
 #include "check.h"
 #include "physics_util.h"
 
@@ -81,8 +82,8 @@ static Slope incline(double theta_deg)
 int main(void)
 {
     const double r = PU_D / 2;
-    double rolling[] = {10, 25}, sliding[] = {45, 60};
-    for (int i = 0; i < 2; i++) {
+    double rolling[] = {10, 25, 33}, sliding[] = {37, 45, 60};
+    for (int i = 0; i < 3; i++) {
         double th = rolling[i] * M_PI / 180;
         printf("rolling: theta = %g deg, tan %.3f < 3.5 mu = %.3f\n", rolling[i], tan(th),
                3.5 * MU);
@@ -91,8 +92,8 @@ int main(void)
         if (!s.ok)
             continue;
         /* 5/7 g sin(theta) up to O(delta/R) ~ 1e-4 (the lever arm R - delta/2);
-         * the tangential spring's oscillation averages out over the fit: 1%. */
-        CHECK_REL(s.accel, 5.0 / 7.0 * PU_G * sin(th), 1e-2, "acceleration (m/s2)");
+         * the tangential spring's oscillation averages out over the fit: 0.2%. */
+        CHECK_REL(s.accel, 5.0 / 7.0 * PU_G * sin(th), 2e-3, "acceleration (m/s2)");
         /* rolling: the contact point is at rest up to the spring's small creep */
         CHECK(s.slip_ratio < 1e-2, "contact point slips: |v_cp|/|v| = %.3g", s.slip_ratio);
         printf("  |v_cp|/|v| = %.3g, largest normal displacement %.3g m\n", s.slip_ratio,
@@ -100,7 +101,7 @@ int main(void)
         /* it stays on the plane: the static overlap is ~1e-4 d */
         CHECK(s.max_normal_dev < 0.01 * PU_D, "grain left the plane by %.3g m", s.max_normal_dev);
     }
-    for (int i = 0; i < 2; i++) {
+    for (int i = 0; i < 3; i++) {
         double th = sliding[i] * M_PI / 180;
         printf("sliding: theta = %g deg, tan %.3f > 3.5 mu = %.3f\n", sliding[i], tan(th),
                3.5 * MU);
@@ -108,11 +109,15 @@ int main(void)
         CHECK(s.ok, "incline run at %g deg failed", sliding[i]);
         if (!s.ok)
             continue;
-        /* Coulomb sliding: exact up to the static overlap; 1%. */
-        CHECK_REL(s.accel, PU_G * (sin(th) - MU * cos(th)), 1e-2, "acceleration (m/s2)");
+        /* Coulomb sliding: exact once the release bounce has died; 0.2%. */
+        CHECK_REL(s.accel, PU_G * (sin(th) - MU * cos(th)), 2e-3, "acceleration (m/s2)");
         /* friction torque mu m g cos R on I = 0.4 m R^2; lever arm within 1e-4 */
-        CHECK_REL(s.alpha, 2.5 * MU * PU_G * cos(th) / r, 1e-2, "angular acceleration (rad/s2)");
-        CHECK(s.slip_ratio > 0.1, "no slip in the sliding regime: |v_cp|/|v| = %.3g", s.slip_ratio);
+        CHECK_REL(s.alpha, 2.5 * MU * PU_G * cos(th) / r, 2e-3, "angular acceleration (rad/s2)");
+        /* from rest, v and R w both grow linearly: the contact point slips at
+         * 1 - 2.5 mu cos / (sin - mu cos) of the centre's speed; 2% for the
+         * release transient in the integrated velocities */
+        CHECK_REL(s.slip_ratio, 1 - 2.5 * MU * cos(th) / (sin(th) - MU * cos(th)), 2e-2,
+                  "slip velocity / centre velocity");
         CHECK(s.max_normal_dev < 0.01 * PU_D, "grain left the plane by %.3g m", s.max_normal_dev);
     }
     return check_exit();
