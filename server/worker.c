@@ -307,6 +307,8 @@ static void set_final(JobRun *r, const char *status, const char *message, const 
     pthread_mutex_lock(&r->slot->lock);
     int dismissed = r->slot->dismiss;
     if (!dismissed && status) {
+        /* The row's numbers are rate-limited: leave the last ones there. */
+        grd_store_set_progress(r->app->store, r->job->id, &r->slot->live);
         grd_store_finish(r->app->store, r->job->id, status, message, error);
     }
     r->slot->busy = 0;

@@ -1,0 +1,154 @@
+"""Test harness for granaryd: start a real daemon on 127.0.0.1 port 0 with a
+temporary data directory and a port file, talk HTTP to it (standard library
+only), and stop it with SIGTERM requiring a clean exit."""
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.error
+import urllib.request
+
+GRANARYD = os.environ.get("GRANARYD", "granaryd")
+FAILURES = []
+
+
+def check(cond, what):
+    """Records a failed check without stopping the test."""
+    print(("ok   " if cond else "FAIL ") + what, flush=True)
+    if not cond:
+        FAILURES.append(what)
+    return cond
+
+
+def finish():
+    print(f"{len(FAILURES)} failed checks" if FAILURES else "all checks passed")
+    sys.exit(1 if FAILURES else 0)
+
+
+class Response:
+    def __init__(self, status, headers, body):
+        self.status = status
+        self.headers = headers
+        self.body = body
+
+    def json(self):
+        return json.loads(self.body)
+
+
+class Daemon:
+    def __init__(self, *args, data_dir=None, env=None):
+        self.own_dir = data_dir is None
+        self.dir = data_dir or tempfile.mkdtemp(prefix="granaryd-test-")
+        self.args = list(args)
+        self.env = dict(os.environ, **(env or {}))
+        self.proc = None
+        self.port = None
+
+    def start(self, timeout=20):
+        port_file = os.path.join(self.dir, "port")
+        if os.path.exists(port_file):
+            os.unlink(port_file)
+        self.log = open(os.path.join(self.dir, "daemon.log"), "ab")
+        cmd = [GRANARYD, "--listen", "127.0.0.1:0", "--port-file", port_file,
+               "--data-dir", os.path.join(self.dir, "var")] + self.args
+        self.proc = subprocess.Popen(cmd, stdout=self.log, stderr=self.log, env=self.env)
+        t0 = time.time()
+        while not os.path.exists(port_file):
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"granaryd exited with {self.proc.returncode}: "
+                                   + self.log_text())
+            if time.time() - t0 > timeout:
+                raise RuntimeError("granaryd did not write its port file")
+            time.sleep(0.05)
+        self.port = int(open(port_file).read())
+        self.url = f"http://127.0.0.1:{self.port}"
+        return self
+
+    def log_text(self):
+        try:
+            return open(os.path.join(self.dir, "daemon.log"), errors="replace").read()
+        except OSError:
+            return ""
+
+    def stop(self, timeout=60):
+        """SIGTERM; returns the exit code (None when it had to be killed)."""
+        if not self.proc:
+            return 0
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            rc = self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            rc = None
+        self.proc = None
+        self.log.close()
+        return rc
+
+    def kill9(self):
+        self.proc.send_signal(signal.SIGKILL)
+        self.proc.wait()
+        self.proc = None
+        self.log.close()
+
+    def cleanup(self):
+        if self.proc:
+            self.proc.kill()
+            self.proc.wait()
+        if self.own_dir and not os.environ.get("KEEP_TEST_DIRS"):
+            shutil.rmtree(self.dir, ignore_errors=True)
+
+    def request(self, method, path, body=None, headers=None, raw=None, timeout=30):
+        data = raw if raw is not None else (json.dumps(body).encode() if body is not None
+                                            else None)
+        h = {"Content-Type": "application/json"} if data is not None else {}
+        h.update(headers or {})
+        req = urllib.request.Request(self.url + path, data=data, method=method, headers=h)
+        try:
+            with urllib.request.urlopen(req, timeout=timeout) as r:
+                return Response(r.status, r.headers, r.read())
+        except urllib.error.HTTPError as e:
+            return Response(e.code, e.headers, e.read())
+
+    def get(self, path, **kw):
+        return self.request("GET", path, **kw)
+
+    def submit(self, scene, process="silo-discharge", **inputs):
+        inputs = dict(inputs, scene=scene)
+        return self.request("POST", f"/processes/{process}/execution", {"inputs": inputs})
+
+    def job_dir(self, job_id):
+        return os.path.join(self.dir, "var", "jobs", job_id)
+
+    def wait(self, job_id, statuses=("successful", "failed", "dismissed"), timeout=120):
+        t0 = time.time()
+        while time.time() - t0 < timeout:
+            r = self.get(f"/jobs/{job_id}")
+            if r.status == 200 and r.json()["status"] in statuses:
+                return r.json()
+            time.sleep(0.2)
+        raise RuntimeError(f"job {job_id} did not reach {statuses} in {timeout} s")
+
+
+def h5_values(path, dataset):
+    """A dataset's values as floats, read with h5dump."""
+    out = subprocess.run(["h5dump", "-m", "%.17g", "-d", dataset, "-y", "-w", "0", path],
+                         capture_output=True, text=True, check=True,
+                         env=dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")).stdout
+    start = out.index("DATA {") + len("DATA {")
+    body = out[start:out.index("}", start)]
+    return [float(x) for x in body.replace("\n", " ").replace(",", " ").split()
+            if x.strip() and not x.startswith("(")]
+
+
+def h5_attr(path, obj, name):
+    out = subprocess.run(["h5dump", "-m", "%.17g", "-a", f"{obj}/{name}", "-y", "-w", "0", path],
+                         capture_output=True, text=True, check=True,
+                         env=dict(os.environ, HDF5_USE_FILE_LOCKING="FALSE")).stdout
+    start = out.index("DATA {") + len("DATA {")
+    body = out[start:out.index("}", start)].strip()
+    return body.strip('"') if body.startswith('"') else float(body.split()[0])
