@@ -1,0 +1,222 @@
+// Browser test of the dashboard against a real granaryd on a loopback port:
+// the dashboard loads, a bad parameter shows its error beside its field, a
+// small job submitted from the form is seen to finish, the heat map and a
+// profile plot show the job's data (read back from the charts and compared
+// with the API's JSON), the run page fits a narrow screen, the compare page
+// plots. Screenshots go to tests/artifacts/web/ and their paths are printed.
+//
+// usage: node tests/web/dashboard.test.mjs [--granaryd PATH] [--keep]
+// needs: chromium (Debian package) and `npm ci` in web/ (playwright-core).
+import { spawn } from 'node:child_process';
+import { mkdtempSync, mkdirSync, readFileSync, rmSync, existsSync } from 'node:fs';
+import { createRequire } from 'node:module';
+import { tmpdir } from 'node:os';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const root = resolve(here, '..', '..');
+const require = createRequire(join(root, 'web', 'package.json'));
+const { chromium } = require('playwright-core');
+
+const args = process.argv.slice(2);
+const argOf = (name, def) => {
+  const i = args.indexOf(name);
+  return i >= 0 && args[i + 1] ? args[i + 1] : def;
+};
+const binDir = process.env.GRANARY_BINARY_DIR || join(root, 'build');
+const granaryd = resolve(argOf('--granaryd', join(binDir, 'server', 'granaryd')));
+const keep = args.includes('--keep');
+const artifacts = join(root, 'tests', 'artifacts', 'web');
+const JOB_TIMEOUT_MS = Number(process.env.GRANARY_WEB_JOB_TIMEOUT_MS || 600000);
+
+let failures = 0;
+let checks = 0;
+function check(cond, what) {
+  checks++;
+  if (cond) console.log(`  ok   ${what}`);
+  else { failures++; console.log(`  FAIL ${what}`); }
+}
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+const shots = [];
+async function shot(page, name) {
+  const path = join(artifacts, `${name}.png`);
+  await page.screenshot({ path, fullPage: true });
+  shots.push(path);
+  console.log(`  screenshot ${path}`);
+}
+
+async function startDaemon() {
+  if (!existsSync(granaryd)) throw new Error(`no granaryd at ${granaryd} (build it, or pass --granaryd)`);
+  const dir = mkdtempSync(join(tmpdir(), 'granary-web-'));
+  const portFile = join(dir, 'port');
+  const child = spawn(granaryd, ['--listen', '127.0.0.1:0', '--port-file', portFile,
+    '--data-dir', join(dir, 'var'), '--web-dir', join(root, 'web', 'dist'), '--jobs', '1',
+    '--threads', '1'], { stdio: ['ignore', 'inherit', 'inherit'] });
+  const exited = new Promise((r) => child.on('exit', (code, signal) => r({ code, signal })));
+  for (let i = 0; i < 100; i++) {
+    if (existsSync(portFile)) {
+      const port = Number(readFileSync(portFile, 'utf8').trim());
+      if (port > 0) return { child, exited, dir, base: `http://127.0.0.1:${port}` };
+    }
+    await sleep(100);
+  }
+  child.kill('SIGTERM');
+  throw new Error('granaryd did not write its port file');
+}
+
+async function api(base, path) {
+  const res = await fetch(base + path, { headers: { Accept: 'application/json' } });
+  if (!res.ok) throw new Error(`${path}: HTTP ${res.status} ${await res.text()}`);
+  return res.json();
+}
+
+// Heat-map points [ir, iz, v] against the API's field document.
+function compareHeatmap(data, field) {
+  let worst = 0;
+  for (const [ir, iz, v] of data) worst = Math.max(worst, Math.abs(v - field.values[iz][ir]));
+  let filled = 0;
+  for (let iz = 0; iz < field.nz; iz++) for (let ir = 0; ir < field.nr; ir++) {
+    if (field.count[iz][ir] > 0 && field.values[iz][ir] !== null) filled++;
+  }
+  return { worst, points: data.length, filled };
+}
+
+async function main() {
+  mkdirSync(artifacts, { recursive: true });
+  const d = await startDaemon();
+  console.log(`granaryd at ${d.base} (data ${d.dir})`);
+  const profile = mkdtempSync(join(tmpdir(), 'granary-chromium-'));
+  const context = await chromium.launchPersistentContext(profile, {
+    executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+    headless: true,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
+      '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic'],
+    viewport: { width: 1280, height: 900 },
+  });
+  const page = context.pages()[0] || await context.newPage();
+  const consoleErrors = [];
+  page.on('pageerror', (e) => consoleErrors.push(String(e)));
+  page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
+  let jobId = null;
+  try {
+    // 1. The dashboard loads (browsers get HTML at /).
+    await page.goto(`${d.base}/`);
+    await page.waitForSelector('#job-table', { timeout: 15000 });
+    check(await page.evaluate(() => typeof window.echarts === 'object'), 'ECharts loaded from the daemon (no CDN)');
+    await shot(page, '01-jobs');
+
+    // 2. A bad parameter shows the validator's error beside its field.
+    await page.goto(`${d.base}/#/submit`);
+    await page.selectOption('#preset', 'tiny');
+    await page.fill('input[name="/silo/orifice_diameter"]', '0.02');
+    await page.click('#submit-button');
+    const err = page.locator('.field[data-pointer="/silo/orifice_diameter"] .error');
+    await err.waitFor({ state: 'visible', timeout: 15000 });
+    await page.waitForFunction(() => {
+      const e = document.querySelector('.field[data-pointer="/silo/orifice_diameter"] .error');
+      return e && e.textContent.trim().length > 0;
+    }, null, { timeout: 15000 });
+    const errText = (await err.textContent()).trim();
+    check(errText.length > 0, `error beside orifice_diameter: "${errText}"`);
+    check(await page.locator('.field.invalid[data-pointer="/silo/orifice_diameter"]').count() === 1,
+      'the orifice field is marked invalid');
+    const items = await page.locator('#submit-errors .error-item').evaluateAll((n) => n.map((x) => x.dataset.pointer));
+    check(items.includes('#/inputs/scene/silo/orifice_diameter'), `problem+json pointer listed: ${items.join(', ')}`);
+    await shot(page, '02-bad-parameter');
+
+    // 3. A small job from the form, seen to finish.
+    await page.fill('input[name="/silo/orifice_diameter"]', '0.006');
+    await page.click('#submit-button');
+    await page.waitForURL(/#\/run\//, { timeout: 15000 });
+    jobId = decodeURIComponent(page.url().split('#/run/')[1]);
+    check(/^[A-Za-z0-9-]+$/.test(jobId), `submitted job ${jobId}`);
+    await page.waitForSelector('#status-kv', { timeout: 15000 });
+    await sleep(4000);
+    await shot(page, '03-run-live');
+    const t0 = Date.now();
+    await page.waitForSelector('#status-kv[data-status="successful"], #status-kv[data-status="failed"]',
+      { timeout: JOB_TIMEOUT_MS });
+    const status = await page.getAttribute('#status-kv', 'data-status');
+    check(status === 'successful', `job finished as ${status} after ${((Date.now() - t0) / 1000).toFixed(0)} s more`);
+
+    // 4. Heat map of the job's data, compared with the API's field.
+    await page.waitForSelector('#panel-heatmap[data-ready="1"]', { timeout: 60000 });
+    await sleep(1500); // the final refresh after the status change
+    await page.waitForSelector('#panel-heatmap[data-ready="1"]', { timeout: 60000 });
+    const hm = await page.evaluate(() => {
+      const p = document.getElementById('panel-heatmap');
+      const opt = window.__granaryCharts.heatmap.getOption();
+      return { ...p.dataset, data: opt.series[0].data, lines: (opt.series[0].markLine || {}).data || [] };
+    });
+    const field = await api(d.base, `/jobs/${jobId}/results/field?name=${hm.field}&block=${hm.block}&size=${hm.size}`);
+    const cmp = compareHeatmap(hm.data, field);
+    check(cmp.points > 0 && cmp.points === cmp.filled,
+      `heat map plots every filled bin of block ${hm.block} (${cmp.points} of ${cmp.filled})`);
+    check(cmp.worst <= 1e-12, `heat map values equal the API's ${hm.field} field (max diff ${cmp.worst})`);
+    check(hm.lines.length >= 2, `z_view lines drawn on the heat map: ${hm.lines.map((l) => l.name).join(', ')}`);
+    const vzMax = Math.max(...hm.data.map((x) => Math.abs(x[2])));
+    check(vzMax > 0, `the heat map is not empty (max |v_z| = ${vzMax.toPrecision(3)} m/s)`);
+
+    // 5. A profile plot (z_view = D/2), compared with the API's profile.
+    await page.waitForSelector('#panel-profile-1[data-ready="1"]', { timeout: 60000 });
+    const pr = await page.evaluate(() => {
+      const p = document.getElementById('panel-profile-1');
+      const opt = window.__granaryCharts['profile-1'].getOption();
+      return { ...p.dataset, series: opt.series.map((s) => s.data) };
+    });
+    const blocksUsed = pr.blocks.split(',').filter(Boolean);
+    check(blocksUsed.length > 0 && pr.series.length === blocksUsed.length, `profile curves for blocks ${pr.blocks}`);
+    let worst = 0;
+    let points = 0;
+    for (let j = 0; j < blocksUsed.length; j++) {
+      const doc = await api(d.base, `/jobs/${jobId}/results/profile?name=${pr.name}&z=${pr.z}&block=${blocksUsed[j]}&size=${pr.size}`);
+      const want = doc.r.map((r, i) => [r, doc.values[i]]).filter((x) => x[1] !== null);
+      const got = pr.series[j] || [];
+      if (got.length !== want.length) worst = Infinity;
+      for (let i = 0; i < Math.min(got.length, want.length); i++) {
+        worst = Math.max(worst, Math.abs(got[i][0] - want[i][0]), Math.abs(got[i][1] - want[i][1]));
+        points++;
+      }
+    }
+    check(points > 0 && worst <= 1e-12, `profile v_z(r) at z = ${pr.z} m equals the API's (${points} points, max diff ${worst})`);
+    await page.selectOption('#profile-kind', 'vzs');
+    await page.waitForFunction(() => document.getElementById('panel-profile-0').dataset.kind === 'vzs', null, { timeout: 30000 });
+    await shot(page, '04-run-finished');
+
+    // 6. A narrow screen: nothing wider than the viewport.
+    await page.setViewportSize({ width: 390, height: 844 });
+    await sleep(800);
+    const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+    check(overflow <= 1, `run page fits a 390 px screen (overflow ${overflow} px)`);
+    await shot(page, '05-run-narrow');
+    await page.setViewportSize({ width: 1280, height: 900 });
+
+    // 7. The compare page plots the job.
+    await page.goto(`${d.base}/#/compare?jobs=${jobId}`);
+    await page.waitForSelector('#panel-cmp-profile-0[data-ready="1"]', { timeout: 60000 });
+    const flowPts = await page.evaluate(() => window.__granaryCharts['cmp-flow'].getOption().series[0].data.length);
+    const flowDoc = await api(d.base, `/jobs/${jobId}/results/flow`);
+    check(flowPts > 0 && flowPts === flowDoc.rate.filter((x) => x !== null).length,
+      `compare page plots the flow (${flowPts} points)`);
+    await shot(page, '06-compare');
+    check(consoleErrors.length === 0, `no errors in the page console${consoleErrors.length ? `: ${consoleErrors.slice(0, 3).join(' | ')}` : ''}`);
+  } catch (e) {
+    failures++;
+    console.log(`  FAIL ${e.stack || e}`);
+    try { await shot(page, '99-failure'); } catch (_) { /* page gone */ }
+  } finally {
+    await context.close();
+    rmSync(profile, { recursive: true, force: true });
+    d.child.kill('SIGTERM');
+    const ex = await Promise.race([d.exited, sleep(20000).then(() => null)]);
+    if (!ex) { d.child.kill('SIGKILL'); failures++; console.log('  FAIL granaryd did not stop on SIGTERM'); }
+    else check(ex.code === 0, `granaryd exited cleanly on SIGTERM (code ${ex.code}, signal ${ex.signal})`);
+    if (!keep) rmSync(d.dir, { recursive: true, force: true });
+  }
+  console.log(`screenshots:\n${shots.map((s) => `  ${s}`).join('\n')}`);
+  console.log(`${checks} checks, ${failures} failed`);
+  process.exit(failures ? 1 : 0);
+}
+
+main().catch((e) => { console.error(e); process.exit(1); });

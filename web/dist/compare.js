@@ -1,0 +1,168 @@
+// The compare page: several runs side by side (a sweep's children, or any
+// jobs picked from the list): Q/Q_B against h, bottom pressure against t,
+// the onset height h' against W on a log axis (paper Fig. 1b inset), and the
+// profiles of one block at the four z_view planes, one curve per run (Fig. 3).
+import { get, listJobs, result } from './api.js';
+import { el, clear, num } from './util.js';
+import { chartPanel, lineOption } from './charts.js';
+import { explain, jobLabel, overweightOf, badge } from './jobs-common.js';
+import { defaultBlockSize, zViews, gridZ0, series, pairs, seriesCsv } from './views.js';
+
+const PROFILE_KINDS = [
+  ['vzs', 'v*_z(r) = v_z/v_z(0,0)', 'v*_z', 'vz', true],
+  ['vz', 'v_z(r)', 'v_z (m/s)', 'vz', false],
+  ['vr', 'v_r(r)', 'v_r (m/s)', 'vr', false],
+];
+
+export function mount(view, params) {
+  let stopped = false;
+  const ids = (params.get('jobs') || '').split(',').map((s) => s.trim()).filter(Boolean);
+  const picker = el('div', { class: 'panel', id: 'compare-picker' });
+  const info = el('div', { class: 'muted' });
+  const flow = chartPanel('cmp-flow', 'Q/Q_B against column height h', {
+    csv: () => seriesCsv(flow.chart && flow.chart.getOption(), 'h (m)', 'Q/Q_B'),
+    note: 'Fig. 1a: one curve per run.' });
+  const pressure = chartPanel('cmp-pressure', 'Bottom pressure against time', {
+    csv: () => seriesCsv(pressure.chart && pressure.chart.getOption(), 't (s)', 'P (Pa)'),
+    note: 'Fig. 1b.' });
+  const onset = chartPanel('cmp-onset', 'Onset height h\' against overweight W', {
+    csv: () => seriesCsv(onset.chart && onset.chart.getOption(), 'W/W_D', 'h\' (m)'),
+    note: 'Fig. 1b inset: runs with a piston whose flow rose (log axis in W).' });
+  const kindSel = el('select', { id: 'cmp-kind', onchange: () => drawProfiles() },
+    ...PROFILE_KINDS.map(([v, t]) => el('option', { value: v }, t)));
+  const blockInput = el('input', { id: 'cmp-block', type: 'number', min: '0', step: '1', value: '0',
+    style: 'width:6em', onchange: () => drawProfiles() });
+  const sizeInput = el('input', { id: 'cmp-size', type: 'number', min: '1', step: '1', style: 'width:8em',
+    onchange: () => drawProfiles() });
+  const profilesGrid = el('div', { class: 'grid four' });
+  let profilePanels = [];
+  const profilesBox = el('section', { class: 'panel' },
+    el('header', {}, el('h3', {}, 'Profiles of one block at the z_view planes')),
+    el('p', { class: 'note' }, 'Fig. 3: the same block (the same number of grains remaining) of every run.'),
+    el('div', { class: 'controls' }, el('label', {}, 'Quantity', kindSel),
+      el('label', {}, 'Block', blockInput), el('label', {}, 'Block size (grains)', sizeInput)),
+    profilesGrid);
+
+  view.append(el('h2', {}, 'Compare runs'), picker, info,
+    el('div', { class: 'grid' }, flow.panel, pressure.panel, onset.panel), profilesBox);
+
+  let runs = []; // {job, summary, label}
+
+  async function renderPicker() {
+    clear(picker).append(el('header', {}, el('h3', {}, 'Runs')));
+    try {
+      const { jobs } = await listJobs({}, 200);
+      const boxes = [];
+      const list = el('div', { class: 'checks' });
+      for (const j of jobs) {
+        const c = el('input', { type: 'checkbox', value: j.jobID, checked: ids.includes(j.jobID) });
+        boxes.push(c);
+        list.append(el('label', {}, c, jobLabel(j), ' ', badge(j.status)));
+      }
+      picker.append(el('div', { class: 'controls' }, list),
+        el('button', { type: 'button', id: 'cmp-apply', onclick: () => {
+          const sel = boxes.filter((b) => b.checked).map((b) => b.value);
+          location.hash = `#/compare?jobs=${sel.map(encodeURIComponent).join(',')}`;
+        } }, 'Compare selected'));
+    } catch (e) {
+      picker.append(el('p', { class: 'errors' }, explain(e)));
+    }
+  }
+
+  async function load() {
+    if (!ids.length) { info.textContent = 'Pick runs above (or open a sweep\'s parent job).'; return; }
+    info.textContent = 'Loading…';
+    // A sweep's parent stands for its children.
+    const expanded = [];
+    for (const id of ids) {
+      const job = await get(`/jobs/${encodeURIComponent(id)}`);
+      const ch = (job.granary && job.granary.children) || [];
+      if (ch.length) {
+        for (const c of ch) {
+          const cid = typeof c === 'string' ? c : c.jobID;
+          expanded.push(await get(`/jobs/${encodeURIComponent(cid)}`));
+        }
+      } else {
+        expanded.push(job);
+      }
+    }
+    runs = [];
+    for (const job of expanded) {
+      try {
+        const summary = await result(job.jobID, 'summary');
+        runs.push({ job, summary, label: jobLabel(job, summary), w: weightOf(job, summary) });
+      } catch (e) {
+        runs.push({ job, summary: null, label: jobLabel(job), error: explain(e), w: weightOf(job, null) });
+      }
+    }
+    runs.sort((a, b) => (a.w ?? -1) - (b.w ?? -1));
+    const missing = runs.filter((r) => !r.summary);
+    info.textContent = `${runs.length} run(s)` + (missing.length ? ` · no results yet: ${missing.map((r) => r.label).join(', ')}` : '');
+    const ok = runs.filter((r) => r.summary);
+    if (!sizeInput.value && ok.length) sizeInput.value = String(defaultBlockSize(ok[0].summary.packing.grains));
+    await Promise.all([drawFlow(ok), drawPressure(ok), drawOnset(ok), drawProfiles()]);
+  }
+
+  function weightOf(job, summary) {
+    const g = job.granary || {};
+    if (Number.isFinite(g.overweight)) return g.overweight;
+    return summary ? overweightOf(summary) : null;
+  }
+
+  async function drawFlow(ok) {
+    const docs = await Promise.all(ok.map((r) => result(r.job.jobID, 'flow').catch(() => null)));
+    flow.set(lineOption({ xName: 'h (m)', yName: 'Q / Q_B', markLines: [{ yAxis: 1, name: 'Q_B' }],
+      series: ok.map((r, i) => ({ name: r.label, data: docs[i] ? pairs(docs[i].height, docs[i].rate_over_beverloo) : [] })) }));
+  }
+  async function drawPressure(ok) {
+    const docs = await Promise.all(ok.map((r) => series(r.job.jobID, ['bottom_pressure']).catch(() => null)));
+    pressure.set(lineOption({ xName: 't (s)', yName: 'P (Pa)',
+      series: ok.map((r, i) => ({ name: r.label, data: docs[i] ? pairs(docs[i].time, docs[i].bottom_pressure) : [] })) }));
+  }
+  function drawOnset(ok) {
+    const data = ok.filter((r) => r.w > 0 && Number.isFinite(r.summary.derived && r.summary.derived.onset_height))
+      .map((r) => [r.w, r.summary.derived.onset_height]);
+    if (!data.length) { onset.setStatus('no forced run with a rising flow among these'); }
+    onset.set(lineOption({ xName: 'W / W_D', yName: 'h\' (m)', xLog: true, legend: false,
+      series: [{ name: 'h\'', data }] }));
+    if (!data.length) onset.setStatus('no forced run with a rising flow among these');
+  }
+
+  async function drawProfiles() {
+    const ok = runs.filter((r) => r.summary);
+    if (!ok.length) return;
+    const [kind, title, yName, name, scaled] = PROFILE_KINDS.find((k) => k[0] === kindSel.value);
+    const views = zViews(ok[0].summary);
+    const size = Math.max(1, Math.round(Number(sizeInput.value) || 10000));
+    const block = Math.max(0, Math.round(Number(blockInput.value) || 0));
+    if (profilePanels.length !== views.length) {
+      profilePanels.forEach((p) => p.dispose());
+      clear(profilesGrid);
+      profilePanels = views.map((v, i) => {
+        const p = chartPanel(`cmp-profile-${i}`, v.label, { height: 280,
+          csv: () => seriesCsv(p.chart && p.chart.getOption(), 'r (m)', p.panel.dataset.y || 'value') });
+        profilesGrid.append(p.panel);
+        return p;
+      });
+    }
+    await Promise.all(views.map(async (v, i) => {
+      const panel = profilePanels[i];
+      const missing = [];
+      const docs = await Promise.all(ok.map((r) => result(r.job.jobID, 'profile', {
+        name, z: gridZ0(r.summary) + v.h, block, size, scaled: scaled ? 'true' : undefined,
+      }).catch((e) => { missing.push(`${r.label}: ${explain(e)}`); return null; })));
+      panel.set(lineOption({ xName: 'r (m)', yName,
+        series: ok.map((r, j) => ({ name: r.label, data: docs[j] ? pairs(docs[j].r, docs[j].values) : [] })) }));
+      Object.assign(panel.panel.dataset, { kind, y: yName, block: String(block), size: String(size), ready: '1' });
+      panel.setStatus(missing.length ? `missing: ${missing.join('; ')}` : `${title}, block #${block}`, missing.length > 0);
+    }));
+  }
+
+  renderPicker();
+  load().catch((e) => { info.textContent = explain(e); });
+  return () => {
+    stopped = true;
+    [flow, pressure, onset, ...profilePanels].forEach((p) => p.dispose());
+    void stopped;
+  };
+}
