@@ -26,12 +26,16 @@ static GrState synthetic(long n, long npairs, long nwall, long nexits)
     s.position = malloc(3 * n * sizeof(double));
     s.velocity = malloc(3 * n * sizeof(double));
     s.angular_velocity = malloc(3 * n * sizeof(double));
+    s.force = malloc(3 * n * sizeof(double));
+    s.torque = malloc(3 * n * sizeof(double));
     s.radius = malloc(n * sizeof(double));
     s.material = filled(n, 4, 2);
     for (long i = 0; i < 3 * n; i++) {
         s.position[i] = 0.001 * (double)i / 3.0 + 1e-17;
         s.velocity[i] = -1.0 / (double)(i + 1);
         s.angular_velocity[i] = (double)i * 3.3e-3;
+        s.force[i] = -9.81e-6 * (double)(i + 1);
+        s.torque[i] = 1e-12 / (double)(i + 1);
     }
     for (long i = 0; i < n; i++)
         s.radius[i] = 0.0005 * (1.0 + 0.01 * (double)(i % 7));
@@ -78,7 +82,8 @@ static void round_trip(const char *dir, long n, long npairs, long nwall, long ne
     CHECK(same(a.id, b.id, 8 * un) && same(a.material, b.material, 4 * un), "ids, materials");
     CHECK(same(a.position, b.position, 24 * un) && same(a.velocity, b.velocity, 24 * un) &&
               same(a.angular_velocity, b.angular_velocity, 24 * un) &&
-              same(a.radius, b.radius, 8 * un),
+              same(a.radius, b.radius, 8 * un) && same(a.force, b.force, 24 * un) &&
+              same(a.torque, b.torque, 24 * un),
           "grain arrays bit for bit");
     CHECK(same(a.pair_a, b.pair_a, 8 * up) && same(a.pair_b, b.pair_b, 8 * up) &&
               same(a.pair_xi, b.pair_xi, 24 * up),

@@ -187,8 +187,12 @@ static void print_run_error(GrSim *sim, const GrError *err)
     int stage = gr_sim_stage(sim);
     const GrScene *s = gr_sim_scene(sim);
     const char *name = stage >= 0 && stage < s->nstages ? s->stages[stage].name : "end";
-    fprintf(stderr, "error: stage '%s', step %ld, t = %.6g s: %s (%s)\n", name,
-            gr_sim_step_count(sim), gr_sim_time(sim), err->message, gr_status_name(err->code));
+    /* The engine's messages usually say where already. */
+    if (strncmp(err->message, "stage ", 6) == 0)
+        fprintf(stderr, "error: %s (%s)\n", err->message, gr_status_name(err->code));
+    else
+        fprintf(stderr, "error: stage '%s', step %ld, t = %.6g s: %s (%s)\n", name,
+                gr_sim_step_count(sim), gr_sim_time(sim), err->message, gr_status_name(err->code));
 }
 
 static void print_summary(RunCtx *c, const char *path, double wall)

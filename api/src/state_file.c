@@ -35,6 +35,7 @@ typedef struct Column {
 static const Column columns[] = {
     COL(id, 0, 1, 0),         COL(position, 1, 3, 0),
     COL(velocity, 1, 3, 0),   COL(angular_velocity, 1, 3, 0),
+    COL(force, 1, 3, 0),      COL(torque, 1, 3, 0),
     COL(radius, 1, 1, 0),     COL(material, 2, 1, 0),
     COL(pair_a, 0, 1, 1),     COL(pair_b, 0, 1, 1),
     COL(pair_xi, 1, 3, 1),    COL(wall_grain, 0, 1, 2),
