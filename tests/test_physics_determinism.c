@@ -30,6 +30,54 @@ static char *scene_json(int seed)
         seed, -PU_G, PU_Y, PU_NU, PU_RHO, PU_D);
 }
 
+/* The engine parallelises forces over slabs only above 4096 grains, so the
+ * thread-count check needs a scene that large: a lattice of 4352 grains with
+ * random velocities in a box, colliding from the first steps. */
+static char *lattice_json(void)
+{
+    PuBuf pos = {0}, vel = {0};
+    uint64_t s = 99;
+    for (int i = 0; i < 16 * 16 * 17; i++) {
+        double x = 1.1e-3 * (i % 16 + 0.5), y = 1.1e-3 * ((i / 16) % 16 + 0.5);
+        double z = 1.1e-3 * (i / 256 + 0.5);
+        double v[3];
+        for (int k = 0; k < 3; k++) {
+            s = s * 6364136223846793005ULL + 1442695040888963407ULL;
+            v[k] = ((double)(s >> 11) / 9007199254740992.0 - 0.5) * 0.6;
+        }
+        pu_buf_add(&pos, "%s[%.17g, %.17g, %.17g]", i ? ", " : "", x, y, z);
+        pu_buf_add(&vel, "%s[%.17g, %.17g, %.17g]", i ? ", " : "", v[0], v[1], v[2]);
+    }
+    PuBuf walls = {0};
+    for (int k = 0; k < 3; k++)
+        for (int side = 0; side < 2; side++) {
+            double p[3] = {0, 0, 0}, n[3] = {0, 0, 0};
+            p[k] = side ? 1.1e-3 * (k == 2 ? 20 : 16) : 0;
+            n[k] = side ? -1 : 1;
+            pu_buf_add(&walls,
+                       "%s{\"name\": \"w%d\", \"type\": \"plane\", \"material\": \"glass\","
+                       " \"point\": [%g, %g, %g], \"normal\": [%g, %g, %g]}",
+                       walls.len ? ", " : "", 2 * k + side, p[0], p[1], p[2], n[0], n[1], n[2]);
+        }
+    char *json =
+        pu_printf("{\"name\": \"lattice\", \"seed\": 1, \"gravity\": [0, 0, %g],"
+                  " \"materials\": {\"glass\": {\"youngs_modulus\": %g, \"poisson_ratio\": %g,"
+                  " \"density\": %g}},"
+                  " \"contacts\": [{\"between\": [\"glass\", \"glass\"], \"restitution\": 0.95,"
+                  " \"friction\": 0.5}],"
+                  " \"grains\": {\"list\": {\"material\": \"glass\", \"diameter\": %g,"
+                  " \"positions\": [%s], \"velocities\": [%s]}},"
+                  " \"walls\": [%s],"
+                  " \"stages\": [{\"type\": \"run\", \"time\": 0.01}],"
+                  " \"outputs\": {\"series_interval\": 1e-3},"
+                  " \"numerics\": {\"dt\": 5e-6, \"sync_every\": 500}}",
+                  -PU_G, PU_Y, PU_NU, PU_RHO, PU_D, pos.s, vel.s, walls.s);
+    free(pos.s);
+    free(vel.s);
+    free(walls.s);
+    return json;
+}
+
 typedef struct Saver {
     long syncs;
     long target; /* save at this sync */
@@ -57,10 +105,9 @@ typedef struct Outcome {
     int ok;
 } Outcome;
 
-static Outcome run(int seed, int threads, Saver *saver)
+static Outcome run_json(char *json, const char *label, int threads, Saver *saver)
 {
     Outcome out = {0};
-    char *json = scene_json(seed);
     PuSim *p = pu_sim_new(json, threads);
     free(json);
     if (!p)
@@ -77,11 +124,50 @@ static Outcome run(int seed, int threads, Saver *saver)
     } else {
         fprintf(stderr, "run failed: %s: %s\n", gr_status_name(st), err.message);
     }
-    printf("  seed %d, %d thread(s)%s: hash %016llx after %ld steps, %ld grains left\n", seed,
-           threads, saver ? ", saving at a sync" : "", (unsigned long long)out.hash, out.step,
-           out.grains);
+    printf("  %s, %d thread(s)%s: hash %016llx after %ld steps, %ld grains left\n", label, threads,
+           saver ? ", saving at a sync" : "", (unsigned long long)out.hash, out.step, out.grains);
     pu_sim_free(p);
     return out;
+}
+
+static Outcome run(int seed, int threads, Saver *saver)
+{
+    char label[32];
+    snprintf(label, sizeof label, "seed %d", seed);
+    return run_json(scene_json(seed), label, threads, saver);
+}
+
+/* Restores a saved state into a fresh simulation of the scene, runs it to the
+ * end and compares with the uninterrupted outcome. */
+static void check_restore(char *json, Saver *saver, int threads, const Outcome *ref)
+{
+    GrScene scene;
+    GrError err;
+    if (pu_parse(json, &scene, &err) != GR_OK) {
+        CHECK(0, "scene rejected on restore");
+        free(json);
+        return;
+    }
+    free(json);
+    GrSim *sim = gr_sim_restore(&scene, &(GrRunOptions){.threads = threads}, &saver->state, &err);
+    CHECK(sim != NULL, "gr_sim_restore failed: %s", err.message);
+    if (sim) {
+        CHECK(gr_sim_step_count(sim) == saver->saved_step, "restored at step %ld, saved at %ld",
+              gr_sim_step_count(sim), saver->saved_step);
+        GrObserver none = {0};
+        GrStatus st = gr_sim_run(sim, &none, &err);
+        CHECK(st == GR_OK, "restored run failed: %s", err.message);
+        uint64_t h = gr_sim_state_hash(sim);
+        printf("  restored at step %ld (%d thread(s)): hash %016llx after %ld steps\n",
+               saver->saved_step, threads, (unsigned long long)h, gr_sim_step_count(sim));
+        CHECK(h == ref->hash, "restored run %016llx != uninterrupted %016llx",
+              (unsigned long long)h, (unsigned long long)ref->hash);
+        CHECK(gr_sim_step_count(sim) == ref->step, "restored run ended at step %ld, not %ld",
+              gr_sim_step_count(sim), ref->step);
+        gr_sim_free(sim);
+    }
+    gr_scene_free(&scene);
+    gr_state_free(&saver->state);
 }
 
 int main(void)
@@ -106,33 +192,19 @@ int main(void)
     CHECK(d.ok && d.hash == a.hash, "saving in on_sync changed the run: %016llx != %016llx",
           (unsigned long long)d.hash, (unsigned long long)a.hash);
     CHECK(saver.saved, "no sync point reached (%ld syncs)", saver.syncs);
-    if (saver.saved) {
-        char *json = scene_json(1);
-        GrScene scene;
-        GrError err;
-        if (pu_parse(json, &scene, &err) == GR_OK) {
-            GrSim *sim = gr_sim_restore(&scene, &(GrRunOptions){.threads = 1}, &saver.state, &err);
-            CHECK(sim != NULL, "gr_sim_restore failed: %s", err.message);
-            if (sim) {
-                CHECK(gr_sim_step_count(sim) == saver.saved_step,
-                      "restored at step %ld, saved at %ld", gr_sim_step_count(sim),
-                      saver.saved_step);
-                GrObserver none = {0};
-                GrStatus st = gr_sim_run(sim, &none, &err);
-                CHECK(st == GR_OK, "restored run failed: %s", err.message);
-                uint64_t h = gr_sim_state_hash(sim);
-                printf("  restored at step %ld: hash %016llx after %ld steps\n", saver.saved_step,
-                       (unsigned long long)h, gr_sim_step_count(sim));
-                CHECK(h == a.hash, "restored run %016llx != uninterrupted %016llx",
-                      (unsigned long long)h, (unsigned long long)a.hash);
-                CHECK(gr_sim_step_count(sim) == a.step, "restored run ended at step %ld, not %ld",
-                      gr_sim_step_count(sim), a.step);
-                gr_sim_free(sim);
-            }
-            gr_scene_free(&scene);
-        }
-        free(json);
-        gr_state_free(&saver.state);
-    }
+    if (saver.saved)
+        check_restore(scene_json(1), &saver, 1, &a);
+
+    /* above 4096 grains the forces run in parallel slabs */
+    printf("lattice of 4352 grains\n");
+    Outcome l1 = run_json(lattice_json(), "lattice", 1, NULL);
+    Saver lsaver = {.target = 3};
+    Outcome l2 = run_json(lattice_json(), "lattice", 2, &lsaver);
+    CHECK(l1.ok && l2.ok, "a lattice run failed");
+    CHECK(l1.hash == l2.hash, "lattice: 1 thread %016llx != 2 threads %016llx",
+          (unsigned long long)l1.hash, (unsigned long long)l2.hash);
+    CHECK(lsaver.saved, "no sync point reached in the lattice run");
+    if (lsaver.saved)
+        check_restore(lattice_json(), &lsaver, 2, &l1);
     return check_exit();
 }
