@@ -1,0 +1,121 @@
+/* The `granary` program end to end on a tiny silo: exit codes and the error
+ * format for a bad scene (nothing written), a run with --save-packing, `info`
+ * on its result, and a run from the saved packing that must measure the same
+ * steady flow. */
+#include "check.h"
+
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+static char dir[64], granary[1024];
+
+static const char *tiny =
+    "{\"name\": \"tiny\", \"seed\": 3,\n"
+    " \"silo\": {\"silo_diameter\": 0.01, \"orifice_diameter\": 0.005, \"grain_diameter\": "
+    "0.001,\n"
+    "          \"grain_count\": 200, \"settle_max_time\": 1, \"discharge_max_time\": 2},\n"
+    " \"outputs\": {\"fields\": {\"every\": 2000}, \"particles\": {\"every\": 20000}}}\n";
+
+static void write_text(const char *name, const char *text)
+{
+    char path[128];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    FILE *f = fopen(path, "w");
+    CHECK(f != NULL, "create %s", path);
+    if (f) {
+        fputs(text, f);
+        fclose(f);
+    }
+}
+
+/* Runs `granary ARGS` in the temporary directory; stdout and stderr go to
+ * out.txt; returns the exit status and the output in out (truncated). */
+static int granary_run(const char *args, char *out, size_t len)
+{
+    char cmd[2048];
+    snprintf(cmd, sizeof cmd, "cd '%s' && '%s' %s > out.txt 2>&1", dir, granary, args);
+    int status = system(cmd);
+    out[0] = '\0';
+    snprintf(cmd, sizeof cmd, "%s/out.txt", dir);
+    FILE *f = fopen(cmd, "r");
+    if (f) {
+        size_t n = fread(out, 1, len - 1, f);
+        out[n] = '\0';
+        fclose(f);
+    }
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+static int exists(const char *name)
+{
+    char path[128];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    return access(path, F_OK) == 0;
+}
+
+/* The number after `key` in granary's output, NaN when absent. */
+static double value_of(const char *out, const char *key)
+{
+    const char *p = strstr(out, key);
+    return p ? strtod(p + strlen(key), NULL) : NAN;
+}
+
+int main(void)
+{
+    const char *bin = getenv("GRANARY_BINARY_DIR");
+    snprintf(granary, sizeof granary, "%s/api/granary", bin ? bin : ".");
+    snprintf(dir, sizeof dir, "/tmp/granary-cli-XXXXXX");
+    if (!mkdtemp(dir)) {
+        perror("mkdtemp");
+        return 1;
+    }
+    static char out[1 << 16];
+
+    CHECK(granary_run("--version", out, sizeof out) == 0 && strncmp(out, "granary ", 8) == 0,
+          "--version: %s", out);
+    CHECK(granary_run("frobnicate", out, sizeof out) == 2, "unknown command exits 2");
+
+    write_text("bad.json", "{\"name\": \"bad\", \"silo\": {\"silo_diameter\": -1, "
+                           "\"orifice_diameter\": 0.005, \"grain_diameter\": 0.001, "
+                           "\"grain_count\": 10}}");
+    CHECK(granary_run("validate bad.json", out, sizeof out) == 2, "validate a bad scene exits 2");
+    const char *want = "bad.json: /silo/silo_diameter: ";
+    CHECK(strncmp(out, want, strlen(want)) == 0, "error format: %s", out);
+    CHECK(granary_run("run bad.json -o bad.h5 --quiet", out, sizeof out) == 2,
+          "run of a bad scene exits 2");
+    CHECK(!exists("bad.h5") && !exists("bad.h5.part"), "a bad scene writes nothing");
+
+    write_text("tiny.json", tiny);
+    CHECK(granary_run("validate tiny.json", out, sizeof out) == 0 && strcmp(out, "ok\n") == 0,
+          "validate: %s", out);
+    CHECK(granary_run("expand tiny.json", out, sizeof out) == 0 && strstr(out, "\"stages\""),
+          "expand prints the general form");
+
+    int rc = granary_run("run tiny.json -o tiny.h5 --threads 1 --quiet --save-packing pack.h5", out,
+                         sizeof out);
+    CHECK(rc == 0, "run exits %d: %s", rc, out);
+    CHECK(exists("tiny.h5") && !exists("tiny.h5.part") && exists("pack.h5"),
+          "result and packing written, no .part left");
+    double q = value_of(out, "steady flow rate Q");
+    CHECK(q > 0, "summary has a steady rate: %s", out);
+
+    CHECK(granary_run("info tiny.h5", out, sizeof out) == 0, "info exits 0: %s", out);
+    CHECK(strstr(out, "complete") != NULL, "info reports a complete result: %s", out);
+    CHECK_REL(value_of(out, "steady_rate"), q, 1e-5, "info's steady rate = run's (grains/s)");
+
+    rc = granary_run("run tiny.json -o again.h5 --threads 1 --quiet --packing pack.h5", out,
+                     sizeof out);
+    CHECK(rc == 0, "run from the packing exits %d: %s", rc, out);
+    CHECK_REL(value_of(out, "steady flow rate Q"), q, 1e-12,
+              "steady rate from the saved packing = the uninterrupted run's");
+
+    CHECK(granary_run("info missing.h5", out, sizeof out) == 1, "info on a missing file exits 1");
+
+    char cmd[160];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    if (system(cmd) != 0)
+        fprintf(stderr, "could not remove %s\n", dir);
+    return check_exit();
+}
