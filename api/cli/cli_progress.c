@@ -45,6 +45,8 @@ void cli_progress_show(CliProgress *p, const GrProgress *g)
     char eta[32];
     format_eta(g->eta_s, eta, sizeof eta);
     const char *name = g->stage_name ? g->stage_name : "";
+    /* After the last stage the engine reports stage == nstages ("end"). */
+    int stage = g->stage < g->nstages ? g->stage + 1 : g->nstages;
     if (p->mode == CLI_PROGRESS_BAR) {
         char bar[BAR_WIDTH + 1];
         int full = (int)(f * BAR_WIDTH + 0.5);
@@ -54,7 +56,7 @@ void cli_progress_show(CliProgress *p, const GrProgress *g)
         /* \r and erase-to-end-of-line redraw the same line in place. */
         fprintf(stderr,
                 "\r%d/%d %-12s [%s] %5.1f%%  t=%.4f s  in silo %ld  %.3g p-steps/s  ETA %s\033[K",
-                g->stage + 1, g->nstages, name, bar, 100.0 * f, g->time, g->grains_in_silo,
+                stage, g->nstages, name, bar, 100.0 * f, g->time, g->grains_in_silo,
                 g->particle_steps_per_s, eta);
         fflush(stderr);
         p->drawn = 1;
@@ -66,7 +68,7 @@ void cli_progress_show(CliProgress *p, const GrProgress *g)
     fprintf(stderr,
             "progress: stage %d/%d %s, %.1f%%, step %ld, t = %.4f s, %ld grains in silo, "
             "%.3g particle-steps/s, ETA %s\n",
-            g->stage + 1, g->nstages, name, 100.0 * f, g->step, g->time, g->grains_in_silo,
+            stage, g->nstages, name, 100.0 * f, g->step, g->time, g->grains_in_silo,
             g->particle_steps_per_s, eta);
 }
 
