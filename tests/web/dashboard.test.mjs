@@ -5,7 +5,8 @@
 // with the API's JSON), the run page fits a narrow screen, the compare page
 // plots. Screenshots go to tests/artifacts/web/ and their paths are printed.
 //
-// usage: node tests/web/dashboard.test.mjs [--granaryd PATH] [--keep]
+// usage: node tests/web/dashboard.test.mjs [--granaryd PATH] [--sweep] [--keep]
+// --sweep also runs a silo-sweep (3 children) and checks its compare page.
 // needs: chromium (Debian package) and `npm ci` in web/ (playwright-core).
 import { spawn } from 'node:child_process';
 import { mkdtempSync, mkdirSync, readFileSync, rmSync, existsSync } from 'node:fs';
@@ -27,6 +28,7 @@ const argOf = (name, def) => {
 const binDir = process.env.GRANARY_BINARY_DIR || join(root, 'build');
 const granaryd = resolve(argOf('--granaryd', join(binDir, 'server', 'granaryd')));
 const keep = args.includes('--keep');
+const sweep = args.includes('--sweep') || process.env.GRANARY_WEB_SWEEP === '1';
 const artifacts = join(root, 'tests', 'artifacts', 'web');
 const JOB_TIMEOUT_MS = Number(process.env.GRANARY_WEB_JOB_TIMEOUT_MS || 600000);
 
@@ -65,6 +67,50 @@ async function startDaemon() {
   throw new Error('granaryd did not write its port file');
 }
 
+// A small silo filled with explicit grains on a jittered lattice: no pouring
+// stage, so the whole run (settle, open, discharge) takes well under a minute.
+function latticeScene({ n = 200, seed = 5, piston = false } = {}) {
+  const rs = 0.004;
+  const d = 0.001;
+  const a = 1.08 * d;
+  let state = seed;
+  const rnd = () => { state = (state * 1103515245 + 12345) % 2147483648; return state / 2147483648; };
+  const positions = [];
+  for (let z = 0.6 * d, layer = 0; positions.length < n; z += a, layer++) {
+    for (let i = -4; i <= 4; i++) {
+      for (let j = -4; j <= 4; j++) {
+        const x = i * a + (layer % 2 ? 0.5 * a : 0);
+        const y = j * a;
+        if (Math.hypot(x, y) <= rs - 0.6 * d && positions.length < n) {
+          positions.push([x + (rnd() - 0.5) * 0.04 * d, y + (rnd() - 0.5) * 0.04 * d, z]);
+        }
+      }
+    }
+  }
+  const top = positions[positions.length - 1][2] + 4 * d;
+  const walls = [
+    { name: 'wall', type: 'cylinder', material: 'grain', center: [0, 0], radius: rs, z_min: 0, z_max: top + 0.01 },
+    { name: 'base', type: 'base', material: 'grain', center: [0, 0], z: 0, orifice_diameter: 0.004, plugged: true },
+  ];
+  const stages = [{ name: 'settle', type: 'settle', ke_per_grain: 1e-9, max_time: 0.05, timeout_is_error: false }];
+  if (piston) {
+    walls.push({ name: 'piston', type: 'piston', material: 'grain', center: [0, 0], radius: rs - 0.05 * d, mass: 0.001 });
+    stages.push({ name: 'add_piston', type: 'add_piston', wall: 'piston' });
+  }
+  stages.push({ name: 'remove_plug', type: 'remove_plug', wall: 'base' },
+    { name: 'discharge', type: 'discharge', grains_left: 0, stall_time: 0.1, max_time: 0.4 });
+  return {
+    name: 'web-test-lattice', seed,
+    materials: { grain: { youngs_modulus: 7e7, poisson_ratio: 0.25, density: 2500 } },
+    contacts: [{ between: ['grain', 'grain'], restitution: 0.95, friction: 0.5 }],
+    grains: { list: { positions, material: 'grain', diameter: d } },
+    walls,
+    stages,
+    outputs: { series_interval: 0.002, fields: { every: 2000, bin_size: d } },
+    numerics: { dt: 5e-6, sync_every: 1000 },
+  };
+}
+
 async function api(base, path) {
   const res = await fetch(base + path, { headers: { Accept: 'application/json' } });
   if (!res.ok) throw new Error(`${path}: HTTP ${res.status} ${await res.text()}`);
@@ -97,7 +143,11 @@ async function main() {
   const page = context.pages()[0] || await context.newPage();
   const consoleErrors = [];
   page.on('pageerror', (e) => consoleErrors.push(String(e)));
-  page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
+  // Expected answers (404 result-not-ready before the file exists, the 400 of
+  // the bad parameter) log "Failed to load resource"; anything else counts.
+  page.on('console', (m) => {
+    if (m.type() === 'error' && !m.text().startsWith('Failed to load resource')) consoleErrors.push(m.text());
+  });
   let jobId = null;
   try {
     // 1. The dashboard loads (browsers get HTML at /).
@@ -125,8 +175,14 @@ async function main() {
     check(items.includes('#/inputs/scene/silo/orifice_diameter'), `problem+json pointer listed: ${items.join(', ')}`);
     await shot(page, '02-bad-parameter');
 
-    // 3. A small job from the form, seen to finish.
-    await page.fill('input[name="/silo/orifice_diameter"]', '0.006');
+    // 3. A small job from the form, seen to finish: the tiny preset's silo
+    // shorthand (GRANARY_WEB_SCENE=preset) or, by default, a lattice-filled
+    // silo typed into the form's scene JSON box (no pouring: seconds of work).
+    await page.fill('input[name="/silo/orifice_diameter"]', '0.004');
+    if ((process.env.GRANARY_WEB_SCENE || 'lattice') !== 'preset') {
+      await page.selectOption('#scene-source', 'json');
+      await page.fill('#scene-json', JSON.stringify(latticeScene(), null, 1));
+    }
     await page.click('#submit-button');
     await page.waitForURL(/#\/run\//, { timeout: 15000 });
     jobId = decodeURIComponent(page.url().split('#/run/')[1]);
@@ -200,6 +256,50 @@ async function main() {
     check(flowPts > 0 && flowPts === flowDoc.rate.filter((x) => x !== null).length,
       `compare page plots the flow (${flowPts} points)`);
     await shot(page, '06-compare');
+
+    // 8. A sweep from the form; its compare page: one curve per child, and
+    // h' against W on a log axis equal to the children's summaries.
+    if (sweep) {
+    await page.goto(`${d.base}/#/submit`);
+    await page.selectOption('#process', 'silo-sweep');
+    await page.selectOption('#scene-source', 'json');
+    await page.fill('#scene-json', JSON.stringify(latticeScene({ piston: true }), null, 1));
+    await page.fill('#overweights', '4, 20, 114');
+    await page.click('#submit-button');
+    await page.waitForURL(/#\/run\//, { timeout: 15000 });
+    const parent = decodeURIComponent(page.url().split('#/run/')[1]);
+    const t1 = Date.now();
+    let kids = [];
+    while (Date.now() - t1 < JOB_TIMEOUT_MS) {
+      const pj = await api(d.base, `/jobs/${parent}`);
+      kids = ((pj.granary && pj.granary.children) || []).map((c) => (typeof c === 'string' ? c : c.jobID));
+      const states = await Promise.all(kids.map((k) => api(d.base, `/jobs/${k}`).then((j) => j.status)));
+      if (pj.status === 'failed' || states.includes('failed')) throw new Error(`sweep failed: ${pj.status} ${states}`);
+      if (kids.length === 3 && states.every((st) => st === 'successful')) break;
+      await sleep(2000);
+    }
+    check(kids.length === 3, `sweep ${parent} ran 3 children in ${((Date.now() - t1) / 1000).toFixed(0)} s`);
+    await page.waitForSelector('#run-children li', { timeout: 30000 });
+    check(await page.locator('#run-children li').count() === 3, 'the parent\'s page lists its 3 children');
+    await page.goto(`${d.base}/#/compare?jobs=${parent}`);
+    await page.waitForSelector('#panel-cmp-profile-0[data-ready="1"]', { timeout: 60000 });
+    const cmp2 = await page.evaluate(() => {
+      const f = window.__granaryCharts['cmp-flow'].getOption();
+      const o = window.__granaryCharts['cmp-onset'].getOption();
+      return { flows: f.series.length, xType: o.xAxis[0].type, onset: o.series[0].data };
+    });
+    check(cmp2.flows === 3, `compare page: one flow curve per child (${cmp2.flows})`);
+    const sums = await Promise.all(kids.map(async (k) => [await api(d.base, `/jobs/${k}`), await api(d.base, `/jobs/${k}/results/summary`)]));
+    const wantOnset = sums.filter(([, s]) => Number.isFinite(s.derived.onset_height))
+      .map(([j, s]) => [j.granary.overweight, s.derived.onset_height]).sort((a, b) => a[0] - b[0]);
+    const gotOnset = [...cmp2.onset].sort((a, b) => a[0] - b[0]);
+    check(cmp2.xType === 'log', 'h\' is plotted against W on a log axis');
+    check(JSON.stringify(gotOnset) === JSON.stringify(wantOnset),
+      `h'(W) points equal the children's summaries: ${JSON.stringify(gotOnset)}`);
+    await shot(page, '07-sweep-compare');
+    } else {
+      console.log('  skip sweep (run with --sweep)');
+    }
     check(consoleErrors.length === 0, `no errors in the page console${consoleErrors.length ? `: ${consoleErrors.slice(0, 3).join(' | ')}` : ''}`);
   } catch (e) {
     failures++;

@@ -77,7 +77,7 @@ export function lineOption({ xName, yName, series, xLog = false, yLog = false, x
     color: PALETTE,
     grid: { left: 64, right: 16, top: legend ? 40 : 16, bottom: 48, containLabel: false },
     tooltip: { trigger: 'axis', valueFormatter: (v) => (typeof v === 'number' ? v.toPrecision(4) : v) },
-    legend: legend ? { type: 'scroll', top: 4 } : undefined,
+    legend: legend ? { type: 'scroll', top: 4, left: 8, right: 96 } : undefined,
     toolbox: { right: 8, feature: { dataZoom: { yAxisIndex: 'none' }, restore: {} } },
     dataZoom: [{ type: 'inside', filterMode: 'none' }],
     xAxis: { type: xLog ? 'log' : 'value', name: xName, inverse: xInverse, scale: true, ...axisStyle },

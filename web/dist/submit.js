@@ -65,10 +65,20 @@ export function mount(view) {
   const overweights = el('input', { id: 'overweights', type: 'text', placeholder: '0, 4, 20, 35, 114',
     oninput: updatePreview });
   const priority = el('input', { id: 'priority', type: 'number', step: '1', value: '0', oninput: updatePreview });
+  // "json": the scene typed as a document (general form with walls, stages,
+  // explicit grains...), for what the silo shorthand cannot say.
+  const sourceSel = el('select', { id: 'scene-source', onchange: updateSource },
+    el('option', { value: 'form' }, 'Form (silo shorthand)'),
+    el('option', { value: 'json' }, 'Scene JSON (any scene)'));
+  const sceneText = el('textarea', { id: 'scene-json', rows: '18', spellcheck: 'false',
+    style: 'font-family: monospace; font-size: 12px', oninput: updatePreview });
+  const jsonWrap = fieldWrap('#/inputs/scene', 'Scene document (JSON)', sceneText);
   const sweepWrap = fieldWrap('#/inputs/overweights', 'Overweights W/W_D (comma-separated)', overweights);
   const prioWrap = fieldWrap('#/inputs/priority', 'Priority (higher runs first)', priority);
   inputs.set('#/inputs/overweights', sweepWrap);
   inputs.set('#/inputs/priority', prioWrap);
+  const jsonSet = el('fieldset', { id: 'scene-json-set', hidden: true }, el('legend', {}, 'Scene'), jsonWrap.wrap);
+  const formSets = [];
 
   function fieldWrap(pointer, label, input, unit = '') {
     const error = el('span', { class: 'error', dataset: { errorFor: pointer } });
@@ -82,7 +92,8 @@ export function mount(view) {
     el('div', { class: 'fields' },
       el('label', { class: 'field' }, el('span', {}, 'Preset'), presetSel),
       el('label', { class: 'field' }, el('span', {}, 'Process'), processSel),
-      sweepWrap.wrap, prioWrap.wrap)));
+      el('label', { class: 'field' }, el('span', {}, 'Scene from'), sourceSel),
+      sweepWrap.wrap, prioWrap.wrap)), jsonSet);
   for (const g of GROUPS) {
     const gerr = el('div', { class: 'error', dataset: { errorFor: g.pointer } });
     if (g.pointer && !groupErrors.has(g.pointer)) groupErrors.set(g.pointer, gerr);
@@ -99,6 +110,7 @@ export function mount(view) {
       grid.append(f.wrap);
     }
     fs.append(grid);
+    formSets.push(fs);
     form.append(fs);
   }
   const submitBtn = el('button', { type: 'submit', id: 'submit-button' }, 'Submit');
@@ -118,8 +130,17 @@ export function mount(view) {
       f.input.value = v === undefined ? '' : String(v);
     }
     processSel.value = p.process;
+    sceneText.value = '';
+    if (sourceSel.value === 'json') sceneText.value = JSON.stringify(buildFormScene(), null, 2);
     overweights.value = (p.overweights || []).join(', ');
     updateProcess();
+  }
+  function updateSource() {
+    const json = sourceSel.value === 'json';
+    if (json && !sceneText.value.trim()) sceneText.value = JSON.stringify(buildFormScene(), null, 2);
+    jsonSet.hidden = !json;
+    formSets.forEach((fs) => { fs.hidden = json; });
+    updatePreview();
   }
   function updateProcess() {
     sweepWrap.wrap.hidden = processSel.value !== 'silo-sweep';
@@ -129,6 +150,14 @@ export function mount(view) {
   // The scene from the form; a value that is not a number is sent as typed,
   // so the daemon's validator (the one authority) names the field.
   function buildScene() {
+    if (sourceSel.value !== 'json') return buildFormScene();
+    try {
+      return JSON.parse(sceneText.value);
+    } catch (e) {
+      throw new Error(`the scene is not valid JSON: ${e.message}`);
+    }
+  }
+  function buildFormScene() {
     const scene = JSON.parse(JSON.stringify(extra));
     for (const [pointer] of inputs) {
       if (pointer.startsWith('#')) continue;
@@ -162,12 +191,16 @@ export function mount(view) {
     return { inputs: inputsDoc };
   }
   function updatePreview() {
-    preview.textContent = JSON.stringify(buildBody(), null, 2);
+    try {
+      preview.textContent = JSON.stringify(buildBody(), null, 2);
+    } catch (e) {
+      preview.textContent = e.message;
+    }
   }
 
   function clearErrors() {
     clear(general);
-    for (const f of inputs.values()) { f.wrap.classList.remove('invalid'); f.error.textContent = ''; }
+    for (const f of [...inputs.values(), jsonWrap]) { f.wrap.classList.remove('invalid'); f.error.textContent = ''; }
     for (const g of groupErrors.values()) g.textContent = '';
   }
   // Shows one error beside its field: the exact pointer, else the closest
@@ -175,6 +208,11 @@ export function mount(view) {
   function showError(pointer, detail) {
     const p = String(pointer || '');
     const scenePtr = p.startsWith('#/inputs/scene') ? p.slice('#/inputs/scene'.length) : null;
+    if (scenePtr !== null && sourceSel.value === 'json') {
+      jsonWrap.wrap.classList.add('invalid');
+      jsonWrap.error.textContent += `${jsonWrap.error.textContent ? '; ' : ''}${scenePtr || '/'}: ${detail}`;
+      return true;
+    }
     let f = inputs.get(p) || (scenePtr !== null ? inputs.get(scenePtr) : null);
     if (!f && p.startsWith('#/inputs/overweights')) f = inputs.get('#/inputs/overweights');
     if (f) {
@@ -197,9 +235,17 @@ export function mount(view) {
   async function onSubmit(ev) {
     ev.preventDefault();
     clearErrors();
+    let body;
+    try {
+      body = buildBody();
+    } catch (e) {
+      showError('#/inputs/scene', e.message);
+      general.append(el('div', {}, e.message));
+      return;
+    }
     submitBtn.disabled = true;
     try {
-      const doc = await post(`/processes/${processSel.value}/execution`, buildBody());
+      const doc = await post(`/processes/${processSel.value}/execution`, body);
       location.hash = `#/run/${encodeURIComponent(doc.jobID)}`;
     } catch (e) {
       const errors = e.errors || [];

@@ -49,10 +49,10 @@ export const PRESETS = [
       outputs: { fields: { every: 5000, bin_size: 0.001 } }, numerics: { dt: 5e-6 } },
   },
   {
-    id: 'tiny', title: 'Tiny check run (a few hundred grains, about a minute)', process: 'silo-discharge',
-    scene: { name: 'tiny', seed: 1,
-      silo: { silo_diameter: 0.012, orifice_diameter: 0.006, grain_diameter: 0.001, grain_count: 300,
-        settle_max_time: 0.3, discharge_max_time: 1.0, stall_time: 0.2 },
-      outputs: { fields: { every: 1000, bin_size: 0.001 } } },
+    id: 'tiny', title: 'Tiny check run (200 grains)', process: 'silo-discharge',
+    scene: { name: 'tiny', seed: 7,
+      silo: { silo_diameter: 0.008, orifice_diameter: 0.004, grain_diameter: 0.001, grain_count: 200,
+        settle_max_time: 0.5, discharge_max_time: 1.0, stall_time: 0.2 },
+      outputs: { fields: { every: 2000, bin_size: 0.001 }, series_interval: 0.002 } },
   },
 ];

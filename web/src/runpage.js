@@ -177,7 +177,7 @@ export function mount(view, { id }) {
         row('Steady rate Q', `${num(d.steady_rate)} grains/s`),
         row('Q / Q_B', num(d.steady_over_beverloo)),
         row('Onset height h\'', Number.isFinite(d.onset_height) ? `${num(d.onset_height)} m` : 'no rise'),
-        row('Discharge time', Number.isFinite(d.discharge_time) ? duration(d.discharge_time) : '–'),
+        row('Discharge time', Number.isFinite(d.discharge_time) ? (d.discharge_time < 60 ? `${num(d.discharge_time)} s` : duration(d.discharge_time)) : '–'),
         row('Status', d.status || '–'))));
   }
 
@@ -205,6 +205,7 @@ export function mount(view, { id }) {
   // ---- blocks, heat map, profiles ----------------------------------------
   let blockSig = '';
   const chosenBlocks = new Set();
+  let userPicked = false; // until the user ticks a box, the default spread follows new blocks
   async function refreshBlocks(force) {
     const doc = await result(id, 'blocks', { size: blockSize });
     const list = (doc.blocks || []).filter((b) => b.snapshots > 0);
@@ -222,13 +223,18 @@ export function mount(view, { id }) {
     }
     // Profiles: by default up to four blocks spread over the discharge.
     for (const k of [...chosenBlocks]) if (!blocks.some((b) => b.index === k)) chosenBlocks.delete(k);
+    if (!userPicked) chosenBlocks.clear();
     if (!chosenBlocks.size) {
       const step = Math.max(1, Math.floor(blocks.length / 4));
       for (let i = 0; i < blocks.length && chosenBlocks.size < 4; i += step) chosenBlocks.add(blocks[i].index);
     }
     clear(blockChecks).append(...blocks.map((b) => {
       const c = el('input', { type: 'checkbox', value: String(b.index), checked: chosenBlocks.has(b.index),
-        onchange: () => { if (c.checked) chosenBlocks.add(b.index); else chosenBlocks.delete(b.index); drawProfiles(); } });
+        onchange: () => {
+          userPicked = true;
+          if (c.checked) chosenBlocks.add(b.index); else chosenBlocks.delete(b.index);
+          drawProfiles();
+        } });
       return el('label', {}, c, blockLabel(b));
     }));
     await Promise.all([drawHeatmap(), drawProfiles()]);
