@@ -244,7 +244,7 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
             free(text);
             goto done;
         }
-        job.scene = grd_sweep_parent_scene(scene, &err);
+        job.scene = grd_sweep_parent_scene(scene, json_object_get(inputs, "overweights"), &err);
         job.overweights = json_dumps(json_object_get(inputs, "overweights"), JSON_COMPACT);
         if (!job.scene || !job.overweights ||
             check_scene(rq, job.scene, pointer, sizeof pointer, why, sizeof why) != 0) {
@@ -260,13 +260,15 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
         /* Every child scene must validate now, not when the packing is ready. A
          * nominal packing (solid fraction 0.6) stands in for the real one. */
         json_t *ws = json_object_get(inputs, "overweights");
+        json_t *pscene = json_loads(job.scene, 0, NULL);
         size_t i;
         json_t *w;
         json_array_foreach(ws, i, w)
         {
             GrError e2;
             gr_error_clear(&e2);
-            char *child = grd_sweep_child_scene(scene, json_number_value(w), 1.0, 1.0, &e2);
+            char *child =
+                pscene ? grd_sweep_child_scene(pscene, json_number_value(w), 1.0, 1.0, &e2) : NULL;
             int ok = child && check_scene(rq, child, pointer, sizeof pointer, why, sizeof why) == 0;
             if (!child) {
                 snprintf(pointer, sizeof pointer, "#/inputs/scene%s", e2.path);
@@ -275,12 +277,14 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
             }
             free(child);
             if (!ok) {
+                json_decref(pscene);
                 bad_input(rs, rq, pointer, why);
                 free(text);
                 grd_job_free(&job);
                 goto done;
             }
         }
+        json_decref(pscene);
     }
     free(text);
     if (grd_id_new(job.id) != 0 || grd_store_insert(rq->app->store, &job) != 0) {

@@ -19,21 +19,59 @@ static char *dump(const json_t *doc, GrError *err)
     return s;
 }
 
-char *grd_sweep_parent_scene(const json_t *scene, GrError *err)
+char *grd_sweep_parent_scene(const json_t *scene, const json_t *overweights, GrError *err)
 {
     json_t *copy = json_deep_copy(scene);
     if (!copy) {
         gr_error_set(err, GR_ERR_NOMEM, NULL, "out of memory");
         return NULL;
     }
+    /* The largest overweight gives the piston wall every child shares. */
+    double wmax = 0;
+    size_t i;
+    json_t *w;
+    json_array_foreach(overweights, i, w)
+    {
+        wmax = fmax(wmax, json_number_value(w));
+    }
     json_t *silo = json_object_get(copy, "silo");
-    if (json_is_object(silo) && json_object_set_new(silo, "overweight", json_real(0.0)) != 0) {
+    if (json_is_object(silo) && json_object_set_new(silo, "overweight", json_real(wmax)) != 0) {
         json_decref(copy);
         gr_error_set(err, GR_ERR_NOMEM, NULL, "out of memory");
         return NULL;
     }
     char *s = dump(copy, err);
     json_decref(copy);
+    return s;
+}
+
+/* Without a load the piston stays in the walls (the packing's scene has it) but
+ * is never laid: drop the add_piston stage and the settle right after it. */
+static char *drop_piston_stages(char *expanded, GrError *err)
+{
+    json_error_t je;
+    json_t *doc = json_loads(expanded, 0, &je);
+    free(expanded);
+    json_t *stages = json_object_get(doc, "stages");
+    if (!json_is_array(stages)) {
+        json_decref(doc);
+        gr_error_set(err, GR_ERR_INVALID, "/stages", "the expanded scene has no stages");
+        return NULL;
+    }
+    for (size_t i = 0; i < json_array_size(stages); i++) {
+        const char *type = json_string_value(json_object_get(json_array_get(stages, i), "type"));
+        if (type && strcmp(type, "add_piston") == 0) {
+            json_array_remove(stages, i);
+            const char *next =
+                json_string_value(json_object_get(json_array_get(stages, i), "type"));
+            if (next && strcmp(next, "settle") == 0) {
+                json_array_remove(stages, i);
+            }
+            i--;
+        }
+    }
+    char *s = dump(doc, err);
+    json_decref(doc);
     return s;
 }
 
@@ -45,24 +83,30 @@ char *grd_sweep_child_scene(const json_t *scene, double w, double silo_radius, d
         gr_error_set(err, GR_ERR_NOMEM, NULL, "out of memory");
         return NULL;
     }
-    int bad = 0;
+    int bad = 0, has_piston = 0;
     json_t *silo = json_object_get(copy, "silo");
     if (json_is_object(silo)) {
-        bad = json_object_set_new(silo, "overweight", json_real(w)) != 0;
+        /* Unloaded children keep the parent's piston wall (never laid). */
+        double wref = json_number_value(json_object_get(silo, "overweight"));
+        has_piston = wref > 0;
+        if (w > 0) {
+            bad = json_object_set_new(silo, "overweight", json_real(w)) != 0;
+        }
     } else {
         double w_d = 2.0 * M_PI * silo_radius * silo_radius * silo_radius * bulk_density;
         size_t i;
         json_t *wall;
-        int pistons = 0;
         json_array_foreach(json_object_get(copy, "walls"), i, wall)
         {
             const char *type = json_string_value(json_object_get(wall, "type"));
             if (type && strcmp(type, "piston") == 0) {
-                bad |= json_object_set_new(wall, "mass", json_real(w * w_d)) != 0;
-                pistons++;
+                if (w > 0) {
+                    bad |= json_object_set_new(wall, "mass", json_real(w * w_d)) != 0;
+                }
+                has_piston = 1;
             }
         }
-        if (pistons == 0) {
+        if (!has_piston) {
             json_decref(copy);
             gr_error_set(err, GR_ERR_INVALID, "/walls",
                          "a sweep over the general form needs a piston wall");
@@ -79,6 +123,9 @@ char *grd_sweep_child_scene(const json_t *scene, double w, double silo_radius, d
     }
     char *expanded = gr_scene_expand_json(text, strlen(text), err);
     free(text);
+    if (expanded && has_piston && !(w > 0)) {
+        expanded = drop_piston_stages(expanded, err);
+    }
     return expanded;
 }
 

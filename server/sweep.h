@@ -9,13 +9,17 @@
 #include "granary/sim.h"
 #include "store.h"
 
-/* The scene a sweep parent runs: the silo shorthand with overweight 0, or the
- * general form unchanged. malloc'd compact JSON, NULL with err set. */
-char *grd_sweep_parent_scene(const json_t *scene, GrError *err);
+/* The scene a sweep parent runs up to the piston stage: the silo shorthand with
+ * the largest overweight (so its walls hold the piston every loaded child needs;
+ * the piston is inactive until add_piston, so the packing is the unloaded one),
+ * or the general form unchanged. malloc'd compact JSON, NULL with err set. */
+char *grd_sweep_parent_scene(const json_t *scene, const json_t *overweights, GrError *err);
 
-/* The scene of one child (general form, expanded). For the shorthand, its
- * "overweight" is set to w; for the general form, every piston wall's mass is
- * w W_D with W_D = 2 pi Rs^3 rho_b of the packing. malloc'd, NULL with err set. */
+/* The scene of one child (general form, expanded) from the parent's scene. For
+ * the shorthand, its "overweight" is set to w; for the general form, every
+ * piston wall's mass is w W_D with W_D = 2 pi Rs^3 rho_b of the packing. With
+ * w = 0 the piston wall stays but its add_piston stage (and the settle after it)
+ * are dropped. malloc'd, NULL with err set. */
 char *grd_sweep_child_scene(const json_t *scene, double w, double silo_radius, double bulk_density,
                             GrError *err);
 

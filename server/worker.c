@@ -205,8 +205,9 @@ static int on_progress(void *user, const GrProgress *p, GrError *err)
     return must_stop(r);
 }
 
-/* Stage index where a sweep parent saves its packing: the stage right after the
- * last settle before the first remove_plug. -1 when the scene has no plug. */
+/* Stage index where a sweep parent saves its packing: the first add_piston
+ * before the first remove_plug (the packing before any load), else the stage
+ * right after the last settle before the plug. -1 when the scene has no plug. */
 static int sweep_target_stage(const GrScene *sc)
 {
     int plug = -1;
@@ -221,6 +222,9 @@ static int sweep_target_stage(const GrScene *sc)
     }
     int target = plug;
     for (int i = 0; i < plug; i++) {
+        if (sc->stages[i].type == GR_STAGE_ADD_PISTON) {
+            return i;
+        }
         if (sc->stages[i].type == GR_STAGE_SETTLE) {
             target = i + 1;
         }
