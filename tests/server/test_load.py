@@ -1,0 +1,108 @@
+"""Load: 50 concurrent clients poll job status (with If-None-Match) and fetch
+result slices of 2 running jobs for 30 s. No request may fail; the latency
+percentiles are printed (p99 must stay under 2 s on a loaded 2-core machine)."""
+import os
+import random
+import threading
+import time
+import urllib.error
+import urllib.request
+
+import grd
+import scenes
+
+CLIENTS = int(os.environ.get("LOAD_CLIENTS", "50"))
+SECONDS = float(os.environ.get("LOAD_SECONDS", "30"))
+
+
+def jammed_silo(seed):
+    """A silo whose narrow orifice jams: the discharge stage records fields for
+    a long time without the silo emptying."""
+    s = scenes.lattice_silo(seed=seed, discharge_time=20.0)
+    s["walls"][1]["orifice_diameter"] = 0.0021
+    s["stages"][-1]["stall_time"] = 0
+    return s
+
+
+d = grd.Daemon("--jobs", "2", "--threads", "1", "--per-ip", "200", "--http-threads", "4").start()
+try:
+    jobs = [d.submit(jammed_silo(s)).json()["jobID"] for s in (1, 2)]
+    t0 = time.time()
+    while time.time() - t0 < 60:
+        ready = all(d.get(f"/jobs/{j}/results/blocks?size=50").status == 200 and
+                    d.get(f"/jobs/{j}/results/blocks?size=50").json()["blocks"] for j in jobs)
+        if ready:
+            break
+        time.sleep(0.2)
+    grd.check(ready, "both jobs are discharging and have field snapshots")
+
+    lat, errors, codes = [], [], {}
+    lock = threading.Lock()
+    stop = time.time() + SECONDS
+
+    def client(k):
+        rnd = random.Random(k)
+        etags = {}
+        while time.time() < stop:
+            j = rnd.choice(jobs)
+            kind = rnd.random()
+            headers = {}
+            if kind < 0.5:
+                path = f"/jobs/{j}"
+                if j in etags:
+                    headers["If-None-Match"] = etags[j]
+            elif kind < 0.7:
+                path = f"/jobs/{j}/results/series?names=grains_in_silo,kinetic_energy"
+            elif kind < 0.85:
+                path = f"/jobs/{j}/results/profile?name=vz&z=0.0015&block=0&size=50"
+            elif kind < 0.95:
+                path = f"/jobs/{j}/results/field?name=density&block=0&size=50"
+            else:
+                path = f"/jobs/{j}/results/summary"
+            req = urllib.request.Request(d.url + path, headers=headers)
+            t = time.perf_counter()
+            try:
+                with urllib.request.urlopen(req, timeout=30) as r:
+                    r.read()
+                    code = r.status
+                    if path == f"/jobs/{j}":
+                        etags[j] = r.headers["ETag"]
+            except urllib.error.HTTPError as e:
+                code = e.code
+                e.read()
+            except Exception as e:  # noqa: BLE001 - any transport failure is a failure
+                code = repr(e)
+            dt = time.perf_counter() - t
+            with lock:
+                lat.append(dt)
+                codes[code] = codes.get(code, 0) + 1
+                if code not in (200, 304):
+                    errors.append((path, code))
+            time.sleep(rnd.uniform(0.0, 0.1))
+
+    threads = [threading.Thread(target=client, args=(k,)) for k in range(CLIENTS)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    lat.sort()
+    n = len(lat)
+    p = lambda q: lat[min(n - 1, int(q * n))] * 1000  # noqa: E731
+    print(f"{CLIENTS} clients, {SECONDS:.0f} s: {n} requests ({n / SECONDS:.0f}/s), "
+          f"codes {codes}; latency ms p50 {p(0.5):.1f} p90 {p(0.9):.1f} p99 {p(0.99):.1f} "
+          f"max {lat[-1] * 1000:.1f}")
+    grd.check(not errors, f"no failed request ({len(errors)} failed: {errors[:3]})")
+    grd.check(p(0.99) < 2000, f"p99 latency {p(0.99):.1f} ms < 2000 ms")
+    running = [d.get(f"/jobs/{j}").json()["status"] for j in jobs]
+    grd.check(running == ["running", "running"], f"both jobs still running ({running})")
+    rate = [float(l.split()[1]) for l in d.get("/metrics").body.decode().splitlines()
+            if l.startswith("granary_particle_steps_per_second")]
+    grd.check(rate and rate[0] > 0, f"metrics show the simulation speed ({rate})")
+    for j in jobs:
+        grd.check(d.request("DELETE", f"/jobs/{j}").json()["status"] == "dismissed",
+                  "dismissed after the load")
+finally:
+    rc = d.stop()
+    grd.check(rc == 0, f"daemon exits 0 on SIGTERM (got {rc})")
+    d.cleanup()
+grd.finish()
