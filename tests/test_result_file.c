@@ -364,6 +364,32 @@ static void test_resume(const GrScene *scene)
     check_complete(path);
 }
 
+/* A run stopped at a checkpoint (step 1490) closes its writer keeping the .part,
+ * and a later process resumes and completes it. */
+static void test_close_resume(const GrScene *scene)
+{
+    char path[128], part[136];
+    snprintf(path, sizeof path, "%s/closed.h5", dir);
+    snprintf(part, sizeof part, "%s.part", path);
+    GrError err = {0};
+    GrResultWriter *w = gr_result_create(path, scene, "{}", &err);
+    CHECK(w != NULL, "create: %s", err.message);
+    if (!w)
+        return;
+    GrObserver o = gr_result_observer(w);
+    feed(&o, 0, 1000); /* records to 1490, frame at 1000 */
+    CHECK(gr_result_close(w, &err) == GR_OK, "close: %s", err.message);
+    CHECK(access(part, F_OK) == 0 && access(path, F_OK) != 0, "close keeps only the .part");
+    w = gr_result_resume(path, 1490, &err);
+    CHECK(w != NULL, "resume after close: %s", err.message);
+    if (!w)
+        return;
+    o = gr_result_observer(w);
+    feed(&o, 1500, END_AT);
+    CHECK(gr_result_finish(w, &err) == GR_OK, "finish after close and resume: %s", err.message);
+    check_complete(path);
+}
+
 int main(void)
 {
     snprintf(dir, sizeof dir, "/tmp/granary-result-XXXXXX");
@@ -380,6 +406,8 @@ int main(void)
     test_abort(&scene);
     printf("resumed run\n");
     test_resume(&scene);
+    printf("closed and resumed run\n");
+    test_close_resume(&scene);
     char cmd[160];
     if (getenv("GRANARY_KEEP_RESULT"))
         printf("files kept in %s\n", dir);

@@ -286,6 +286,8 @@ int cli_run(int argc, char **argv)
     double t0 = now_s();
     GrStatus st = gr_sim_run(sim, &obs, &err);
     double wall = now_s() - t0;
+    c.particle_steps +=
+        (double)gr_sim_grain_count(sim) * (double)(gr_sim_step_count(sim) - c.last_step);
     cli_progress_end(&c.progress);
     /* A packing stage that ended the run has no later sync point. */
     if (st == GR_OK && c.save_pending && save_packing(&c, sim, &err) != 0)

@@ -1,6 +1,6 @@
 /* The result writer's lifecycle (result_file.h): creating the file with its
  * H5MD header, /parameters and the silo geometry, the stage table and the
- * packing, the observer callbacks, resume, flush, finish and abort. The work is
+ * packing, the observer callbacks, resume, flush, finish, close and abort. The work is
  * done on "<path>.part", renamed to <path> only by a successful finish. */
 #include "result_internal.h"
 
@@ -470,6 +470,15 @@ GrStatus gr_result_finish(GrResultWriter *w, GrError *err)
         st = gr_error_set(err, GR_ERR_IO, NULL, "cannot rename '%s' to '%s'", w->part, w->path);
     if (st != GR_OK)
         unlink(w->part);
+    writer_free(w);
+    return st;
+}
+
+GrStatus gr_result_close(GrResultWriter *w, GrError *err)
+{
+    GrStatus st = w->failed ? GR_OK : gr_result_flush(w, err);
+    if (H5Fclose(w->file) < 0 && st == GR_OK)
+        st = gr_error_set(err, GR_ERR_IO, NULL, "cannot close '%s'", w->part);
     writer_free(w);
     return st;
 }

@@ -31,6 +31,9 @@ GrStatus gr_result_flush(GrResultWriter *w, GrError *err);
 GrStatus gr_result_finish(GrResultWriter *w, GrError *err);
 /* Close and delete the .part file (failed run). */
 void gr_result_abort(GrResultWriter *w);
+/* Flush and close, keeping the .part file for a later gr_result_resume()
+ * (a run stopped at a checkpoint, e.g. at shutdown). */
+GrStatus gr_result_close(GrResultWriter *w, GrError *err);
 
 /* Summary scalars of a result file (/packing, /derived), NaN where absent, so
  * that readers without HDF5 headers (the CLI) can show a result. */
