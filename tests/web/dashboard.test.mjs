@@ -69,7 +69,7 @@ async function startDaemon() {
 
 // A small silo filled with explicit grains on a jittered lattice: no pouring
 // stage, so the whole run (settle, open, discharge) takes well under a minute.
-function latticeScene({ n = 200, seed = 5, piston = false } = {}) {
+function latticeScene({ n = 200, seed = 5, piston = false, settle = 0.05, settleKe = 1e-9 } = {}) {
   const rs = 0.004;
   const d = 0.001;
   const a = 1.08 * d;
@@ -92,7 +92,7 @@ function latticeScene({ n = 200, seed = 5, piston = false } = {}) {
     { name: 'wall', type: 'cylinder', material: 'grain', center: [0, 0], radius: rs, z_min: 0, z_max: top + 0.01 },
     { name: 'base', type: 'base', material: 'grain', center: [0, 0], z: 0, orifice_diameter: 0.004, plugged: true },
   ];
-  const stages = [{ name: 'settle', type: 'settle', ke_per_grain: 1e-9, max_time: 0.05, timeout_is_error: false }];
+  const stages = [{ name: 'settle', type: 'settle', ke_per_grain: settleKe, max_time: settle, timeout_is_error: false }];
   if (piston) {
     walls.push({ name: 'piston', type: 'piston', material: 'grain', center: [0, 0], radius: rs - 0.05 * d, mass: 0.001 });
     stages.push({ name: 'add_piston', type: 'add_piston', wall: 'piston' });
@@ -109,6 +109,16 @@ function latticeScene({ n = 200, seed = 5, piston = false } = {}) {
     outputs: { series_interval: 0.002, fields: { every: 2000, bin_size: d } },
     numerics: { dt: 5e-6, sync_every: 1000 },
   };
+}
+
+// Sets a (large) text box at once and tells the page, as typing would.
+async function setText(page, selector, text) {
+  await page.waitForSelector(selector, { state: 'visible', timeout: 15000 });
+  await page.evaluate(([sel, value]) => {
+    const node = document.querySelector(sel);
+    node.value = value;
+    node.dispatchEvent(new Event('input', { bubbles: true }));
+  }, [selector, text]);
 }
 
 async function api(base, path) {
@@ -177,24 +187,39 @@ async function main() {
 
     // 3. A small job from the form, seen to finish: the tiny preset's silo
     // shorthand (GRANARY_WEB_SCENE=preset) or, by default, a lattice-filled
-    // silo typed into the form's scene JSON box (no pouring: seconds of work).
+    // silo typed into the form's scene JSON box (no pouring). Its settle stage
+    // runs 1.5 s of simulated time (an unreachable threshold), so the page is
+    // seen refreshing while the job runs; the whole job takes well under a minute.
     await page.fill('input[name="/silo/orifice_diameter"]', '0.004');
     if ((process.env.GRANARY_WEB_SCENE || 'lattice') !== 'preset') {
       await page.selectOption('#scene-source', 'json');
-      await page.fill('#scene-json', JSON.stringify(latticeScene(), null, 1));
+      await setText(page, '#scene-json', JSON.stringify(latticeScene({ n: 300, settle: 1.5, settleKe: 1e-30 }), null, 1));
     }
     await page.click('#submit-button');
     await page.waitForURL(/#\/run\//, { timeout: 15000 });
     jobId = decodeURIComponent(page.url().split('#/run/')[1]);
     check(/^[A-Za-z0-9-]+$/.test(jobId), `submitted job ${jobId}`);
     await page.waitForSelector('#status-kv', { timeout: 15000 });
-    await sleep(4000);
-    await shot(page, '03-run-live');
+    // While it runs the page refreshes: sample the grains chart until the end.
     const t0 = Date.now();
+    const seen = new Set();
+    let live = false;
+    while (Date.now() - t0 < JOB_TIMEOUT_MS) {
+      const st = await page.getAttribute('#status-kv', 'data-status');
+      if (st !== 'running' && st !== 'accepted') break;
+      const n = await page.evaluate(() => {
+        const c = window.__granaryCharts.grains;
+        return c ? c.getOption().series[0].data.length : 0;
+      });
+      if (n > 0) seen.add(n);
+      if (!live && seen.size >= 2) { live = true; await shot(page, '03-run-live'); }
+      await sleep(1000);
+    }
+    check(seen.size >= 2, `the run page refreshed while the job ran (grains series lengths ${[...seen].join(', ')})`);
     await page.waitForSelector('#status-kv[data-status="successful"], #status-kv[data-status="failed"]',
-      { timeout: JOB_TIMEOUT_MS });
+      { timeout: 30000 });
     const status = await page.getAttribute('#status-kv', 'data-status');
-    check(status === 'successful', `job finished as ${status} after ${((Date.now() - t0) / 1000).toFixed(0)} s more`);
+    check(status === 'successful', `job finished as ${status}, ${((Date.now() - t0) / 1000).toFixed(0)} s after its page opened`);
 
     // 4. Heat map of the job's data, compared with the API's field.
     await page.waitForSelector('#panel-heatmap[data-ready="1"]', { timeout: 60000 });
@@ -263,7 +288,7 @@ async function main() {
     await page.goto(`${d.base}/#/submit`);
     await page.selectOption('#process', 'silo-sweep');
     await page.selectOption('#scene-source', 'json');
-    await page.fill('#scene-json', JSON.stringify(latticeScene({ piston: true }), null, 1));
+    await setText(page, '#scene-json', JSON.stringify(latticeScene({ piston: true }), null, 1));
     await page.fill('#overweights', '4, 20, 114');
     await page.click('#submit-button');
     await page.waitForURL(/#\/run\//, { timeout: 15000 });

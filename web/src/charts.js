@@ -40,6 +40,11 @@ export function chartPanel(id, title, { height = 320, csv = null, note = '' } = 
       chart.setOption(option, { notMerge: true });
       api.setStatus('');
     },
+    // Sets the plot's height (px), e.g. to keep a tall silo's bins readable.
+    setHeight(px) {
+      box.style.height = `${Math.round(px)}px`;
+      if (chart) chart.resize();
+    },
     get chart() {
       return chart;
     },

@@ -24,6 +24,8 @@ export function mount(view, { id }) {
   let summary = null;
   let blocks = [];
   let blockSize = null;
+  let userSize = false;
+  let sizeFromPacking = false;
   const timers = [];
   const jobPath = `/jobs/${encodeURIComponent(id)}`;
 
@@ -45,7 +47,11 @@ export function mount(view, { id }) {
     ...FIELD_NAMES.map(([v, t]) => el('option', { value: v }, t)));
   const blockSel = el('select', { id: 'heatmap-block', onchange: () => drawHeatmap() });
   const sizeInput = el('input', { id: 'block-size', type: 'number', min: '1', step: '1', style: 'width:8em',
-    onchange: () => { blockSize = Math.max(1, Math.round(Number(sizeInput.value) || 1)); refreshBlocks(true); } });
+    onchange: () => {
+      userSize = true;
+      blockSize = Math.max(1, Math.round(Number(sizeInput.value) || 1));
+      refreshBlocks(true).catch((e) => heat.setStatus(explain(e), true));
+    } });
   let heatDoc = null;
   const heat = chartPanel('heatmap', 'Field of the half silo, averaged over a block', {
     height: 560,
@@ -138,8 +144,12 @@ export function mount(view, { id }) {
     try {
       summary = await result(id, 'summary');
       renderSummary();
-      if (blockSize === null) {
-        blockSize = defaultBlockSize(summary.packing && summary.packing.grains);
+      // The default block size follows the packing once the discharge has
+      // begun (its grain count is unknown before), unless the user chose one.
+      const n0 = summary.packing && summary.packing.grains;
+      if (!userSize && (blockSize === null || (!sizeFromPacking && Number.isFinite(n0)))) {
+        blockSize = defaultBlockSize(n0);
+        sizeFromPacking = Number.isFinite(n0);
         sizeInput.value = String(blockSize);
       }
       await Promise.all([drawFlow(), drawSeries(), refreshBlocks(false)]);
@@ -253,6 +263,8 @@ export function mount(view, { id }) {
     try {
       const doc = await result(id, 'field', { name, block, size: blockSize });
       heatDoc = doc;
+      // About 5 px per bin row, within what a screen shows at once.
+      heat.setHeight(Math.max(420, Math.min(900, doc.nz * 5 + 90)));
       const z0 = gridZ0(summary);
       const lines = zViews(summary).map((v) => ({ z: z0 + v.h, label: v.label }));
       heat.set(heatmapOption(doc, { zLines: lines,
