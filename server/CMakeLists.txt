@@ -21,7 +21,7 @@ if(PYTHON3)
     get_filename_component(name ${t} NAME_WE)
     add_test(NAME server_${name} COMMAND ${PYTHON3} ${t}
              WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/tests/server)
-    set_tests_properties(server_${name} PROPERTIES LABELS server TIMEOUT 600
+    set_tests_properties(server_${name} PROPERTIES LABELS server TIMEOUT 600 SKIP_RETURN_CODE 77
       ENVIRONMENT "GRANARYD=$<TARGET_FILE:granaryd>;GRANARY_CLI=${PROJECT_BINARY_DIR}/api/granary;GRANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
   endforeach()
 endif()
@@ -40,4 +40,10 @@ if(EXISTS ${FUZZ_DIR}/fuzz_scene.c)
     target_link_options(fuzz_scene PRIVATE -fsanitize=fuzzer)
     target_link_libraries(fuzz_scene PRIVATE granary_api)
   endif()
+endif()
+
+# The `granary` CLI's daemon client commands (api/cli/client_*.c) use libcurl.
+find_package(CURL REQUIRED)
+if(TARGET granary)
+  target_link_libraries(granary PRIVATE CURL::libcurl)
 endif()
