@@ -219,6 +219,25 @@ static GrStatus write_rows(hid_t d, const char *path, hid_t memtype, hsize_t at,
     return rc < 0 ? io_error(err, "write rows of", path) : GR_OK;
 }
 
+GrStatus h5u_append_ds(hid_t d, const char *name, hid_t memtype, hsize_t nrows, const void *data,
+                       GrError *err)
+{
+    if (nrows == 0)
+        return GR_OK;
+    hsize_t dims[4];
+    hid_t fs = H5Dget_space(d);
+    int rank = fs >= 0 ? H5Sget_simple_extent_dims(fs, dims, NULL) : -1;
+    if (fs >= 0)
+        H5Sclose(fs);
+    if (rank < 1 || rank > 4)
+        return io_error(err, "inspect dataset", name);
+    hsize_t at = dims[0];
+    dims[0] += nrows;
+    if (H5Dset_extent(d, dims) < 0)
+        return io_error(err, "extend dataset", name);
+    return write_rows(d, name, memtype, at, nrows, data, err);
+}
+
 GrStatus h5u_append(hid_t loc, const char *path, hid_t memtype, hsize_t nrows, const void *data,
                     GrError *err)
 {
@@ -227,22 +246,7 @@ GrStatus h5u_append(hid_t loc, const char *path, hid_t memtype, hsize_t nrows, c
     hid_t d = H5Dopen2(loc, path, H5P_DEFAULT);
     if (d < 0)
         return io_error(err, "open dataset", path);
-    hsize_t dims[4];
-    hid_t fs = H5Dget_space(d);
-    int rank = fs >= 0 ? H5Sget_simple_extent_dims(fs, dims, NULL) : -1;
-    if (fs >= 0)
-        H5Sclose(fs);
-    GrStatus st = GR_OK;
-    if (rank < 1 || rank > 4)
-        st = io_error(err, "inspect dataset", path);
-    else {
-        hsize_t at = dims[0];
-        dims[0] += nrows;
-        if (H5Dset_extent(d, dims) < 0)
-            st = io_error(err, "extend dataset", path);
-        else
-            st = write_rows(d, path, memtype, at, nrows, data, err);
-    }
+    GrStatus st = h5u_append_ds(d, path, memtype, nrows, data, err);
     H5Dclose(d);
     return st;
 }

@@ -42,6 +42,10 @@ GrStatus h5u_append_create(hid_t loc, const char *path, hid_t type, int rank, co
 /* Appends nrows rows of `memtype` data to the dataset. */
 GrStatus h5u_append(hid_t loc, const char *path, hid_t memtype, hsize_t nrows, const void *data,
                     GrError *err);
+/* The same on a dataset kept open (its chunk cache then survives between
+ * appends); name is for error messages. */
+GrStatus h5u_append_ds(hid_t d, const char *name, hid_t memtype, hsize_t nrows, const void *data,
+                       GrError *err);
 /* Overwrites row `row` (which must exist) of a dataset. */
 GrStatus h5u_write_row(hid_t loc, const char *path, hid_t memtype, hsize_t row, const void *data,
                        GrError *err);

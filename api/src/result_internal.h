@@ -10,7 +10,7 @@
 
 /* Records gathered before one block write: HDF5 calls per record would cost
  * more than the simulation steps between two records. */
-enum { GR_RESULT_BLOCK = 256 };
+enum { GR_RESULT_BLOCK = 256, GR_RESULT_MAX_OBS = 16 };
 
 struct GrResultWriter {
     char path[4096];
@@ -18,6 +18,11 @@ struct GrResultWriter {
     hid_t file;
     GrSeriesRecord block[GR_RESULT_BLOCK];
     int nblock;
+    /* /observables datasets kept open while appending (step, time, then the
+     * values in gr_observables order), so that a partly filled compressed chunk
+     * stays in the chunk cache instead of being recompressed on every block */
+    hid_t obs_ds[2 + GR_RESULT_MAX_OBS];
+    int obs_open;
     /* particle frames: rows per frame (fixed for the file) and scatter buffers */
     long particle_rows;
     int64_t *p_id;
@@ -38,6 +43,8 @@ extern const int gr_nobservables;
 GrStatus gr_result_series_create(GrResultWriter *w, GrError *err);
 GrStatus gr_result_series_add(GrResultWriter *w, const GrSeriesRecord *rec, GrError *err);
 GrStatus gr_result_series_flush(GrResultWriter *w, GrError *err);
+/* Closes the kept-open datasets (before truncating, deriving or closing). */
+void gr_result_series_close(GrResultWriter *w);
 GrStatus gr_result_series_truncate(GrResultWriter *w, long step, GrError *err);
 
 GrStatus gr_result_fields_add(GrResultWriter *w, const GrFieldSnapshot *s, GrError *err);

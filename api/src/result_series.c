@@ -18,6 +18,8 @@ const GrObservableDef gr_observables[] = {
     {"contacts", GR_OBS_I64, "1"},     {"stage", GR_OBS_I32, "1"},
 };
 const int gr_nobservables = (int)(sizeof gr_observables / sizeof gr_observables[0]);
+_Static_assert(sizeof gr_observables / sizeof gr_observables[0] <= GR_RESULT_MAX_OBS,
+               "raise GR_RESULT_MAX_OBS");
 
 /* Field i of a record, as int64 or double. */
 static int64_t field_i(const GrSeriesRecord *r, int i)
@@ -99,39 +101,71 @@ GrStatus gr_result_series_add(GrResultWriter *w, const GrSeriesRecord *rec, GrEr
     return w->nblock == GR_RESULT_BLOCK ? gr_result_series_flush(w, err) : GR_OK;
 }
 
+void gr_result_series_close(GrResultWriter *w)
+{
+    if (!w->obs_open)
+        return;
+    for (int i = 0; i < 2 + gr_nobservables; i++)
+        if (w->obs_ds[i] >= 0)
+            H5Dclose(w->obs_ds[i]);
+    w->obs_open = 0;
+}
+
+static GrStatus series_open(GrResultWriter *w, GrError *err)
+{
+    char path[96];
+    for (int i = 0; i < 2 + gr_nobservables; i++)
+        w->obs_ds[i] = H5I_INVALID_HID;
+    w->obs_open = 1;
+    for (int i = 0; i < 2 + gr_nobservables; i++) {
+        if (i < 2)
+            snprintf(path, sizeof path, "/observables/grains/%s", i == 0 ? "step" : "time");
+        else
+            snprintf(path, sizeof path, "/observables/%s/value", gr_observables[i - 2].name);
+        w->obs_ds[i] = H5Dopen2(w->file, path, H5P_DEFAULT);
+        if (w->obs_ds[i] < 0) {
+            gr_result_series_close(w);
+            return gr_error_set(err, GR_ERR_IO, NULL, "HDF5: cannot open dataset '%s'", path);
+        }
+    }
+    return GR_OK;
+}
+
 GrStatus gr_result_series_flush(GrResultWriter *w, GrError *err)
 {
     int n = w->nblock;
     if (n == 0)
         return GR_OK;
+    GrStatus st = w->obs_open ? GR_OK : series_open(w, err);
+    if (st != GR_OK)
+        return st;
     int64_t ibuf[GR_RESULT_BLOCK];
     double fbuf[GR_RESULT_BLOCK];
     int32_t sbuf[GR_RESULT_BLOCK];
-    char path[96];
     for (int k = 0; k < n; k++) {
         ibuf[k] = w->block[k].step;
         fbuf[k] = w->block[k].time;
     }
-    GrStatus st =
-        h5u_append(w->file, "/observables/grains/step", H5T_NATIVE_INT64, (hsize_t)n, ibuf, err);
+    st = h5u_append_ds(w->obs_ds[0], "/observables/grains/step", H5T_NATIVE_INT64, (hsize_t)n, ibuf,
+                       err);
     if (st == GR_OK)
-        st = h5u_append(w->file, "/observables/grains/time", H5T_NATIVE_DOUBLE, (hsize_t)n, fbuf,
-                        err);
+        st = h5u_append_ds(w->obs_ds[1], "/observables/grains/time", H5T_NATIVE_DOUBLE, (hsize_t)n,
+                           fbuf, err);
     for (int i = 0; i < gr_nobservables && st == GR_OK; i++) {
         const GrObservableDef *o = &gr_observables[i];
-        snprintf(path, sizeof path, "/observables/%s/value", o->name);
+        hid_t d = w->obs_ds[2 + i];
         if (o->type == GR_OBS_F64) {
             for (int k = 0; k < n; k++)
                 fbuf[k] = field_f(&w->block[k], i);
-            st = h5u_append(w->file, path, H5T_NATIVE_DOUBLE, (hsize_t)n, fbuf, err);
+            st = h5u_append_ds(d, o->name, H5T_NATIVE_DOUBLE, (hsize_t)n, fbuf, err);
         } else if (o->type == GR_OBS_I32) {
             for (int k = 0; k < n; k++)
                 sbuf[k] = (int32_t)field_i(&w->block[k], i);
-            st = h5u_append(w->file, path, H5T_NATIVE_INT32, (hsize_t)n, sbuf, err);
+            st = h5u_append_ds(d, o->name, H5T_NATIVE_INT32, (hsize_t)n, sbuf, err);
         } else {
             for (int k = 0; k < n; k++)
                 ibuf[k] = field_i(&w->block[k], i);
-            st = h5u_append(w->file, path, H5T_NATIVE_INT64, (hsize_t)n, ibuf, err);
+            st = h5u_append_ds(d, o->name, H5T_NATIVE_INT64, (hsize_t)n, ibuf, err);
         }
     }
     w->nblock = 0;

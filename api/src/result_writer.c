@@ -451,6 +451,7 @@ GrStatus gr_result_flush(GrResultWriter *w, GrError *err)
 GrStatus gr_result_finish(GrResultWriter *w, GrError *err)
 {
     GrStatus st = gr_result_flush(w, err);
+    gr_result_series_close(w);
     if (st == GR_OK)
         st = gr_result_derived_write(w, err);
     if (st == GR_OK && H5Fflush(w->file, H5F_SCOPE_GLOBAL) < 0)
@@ -477,6 +478,7 @@ GrStatus gr_result_finish(GrResultWriter *w, GrError *err)
 GrStatus gr_result_close(GrResultWriter *w, GrError *err)
 {
     GrStatus st = w->failed ? GR_OK : gr_result_flush(w, err);
+    gr_result_series_close(w);
     if (H5Fclose(w->file) < 0 && st == GR_OK)
         st = gr_error_set(err, GR_ERR_IO, NULL, "cannot close '%s'", w->part);
     writer_free(w);
@@ -487,6 +489,7 @@ void gr_result_abort(GrResultWriter *w)
 {
     if (!w)
         return;
+    gr_result_series_close(w);
     if (w->file >= 0)
         H5Fclose(w->file);
     unlink(w->part);
