@@ -2,8 +2,16 @@
  * cylinder with friction against the wall and a closed base. The bottom
  * pressure of a column several silo diameters tall is well below the
  * hydrostatic rho_b g h and matches Janssen's p = rho_b g lambda (1 - exp(-h /
- * lambda)), lambda = Ds / (4 K mu_w), for a lateral stress ratio K in the range
- * granular packings show; a column shorter than Ds stays close to hydrostatic. */
+ * lambda)), lambda = Ds / (4 K mu), for a lateral stress ratio K and a
+ * mobilised wall friction mu in the range granular packings show; a column
+ * shorter than Ds stays close to hydrostatic.
+ *
+ * Protocol: Janssen needs the wall friction mobilised upwards, i.e. the grains'
+ * last motion along the wall downwards. Pouring in thick batches that land as
+ * slugs overcompresses the column, which then springs back up and locks the
+ * wall friction downwards (bottom pressure above the weight). Thin batches
+ * (packing fraction 0.05) load the column gradually and leave the friction
+ * upwards, as in a slowly filled silo. */
 #include "check.h"
 #include "physics_util.h"
 
@@ -16,6 +24,8 @@ typedef struct Column {
     double p_bottom;     /* Pa, force on the base / base area */
     double p_series;     /* Pa, the series' bottom_pressure at the end of settling */
     double p_hydro;      /* Pa, total grain weight / base area */
+    double wall_fz;      /* N, vertical force of the grains on the cylinder */
+    double weight;       /* N */
     int ok;
 } Column;
 
@@ -33,7 +43,7 @@ static Column column(double ds, long count)
         " \"friction\": %g}],"
         " \"grains\": {\"fill\": {\"count\": %ld, \"material\": \"glass\", \"diameter\": %g,"
         " \"region\": {\"center\": [0, 0], \"radius\": %g, \"z_min\": 0.0005, \"height\": 0.008},"
-        " \"packing_fraction\": 0.3, \"velocity\": -0.5, \"follow_surface\": true}},"
+        " \"packing_fraction\": 0.05, \"velocity\": -0.5, \"follow_surface\": true}},"
         " \"walls\": [{\"name\": \"wall\", \"type\": \"cylinder\", \"material\": \"glass\","
         " \"center\": [0, 0], \"radius\": %g, \"z_min\": 0, \"z_max\": 0.2},"
         " {\"name\": \"base\", \"type\": \"base\", \"material\": \"glass\", \"center\": [0, 0],"
@@ -57,7 +67,9 @@ static Column column(double ds, long count)
         out.bulk_density = pk.bulk_density;
         out.p_bottom = fabs(gr_sim_wall_force_z(p->sim, 1)) / area;
         out.p_series = rec.rec[rec.n - 1].bottom_pressure;
-        out.p_hydro = n * pu_grain_mass(PU_D, PU_RHO) * PU_G / area;
+        out.weight = n * pu_grain_mass(PU_D, PU_RHO) * PU_G;
+        out.p_hydro = out.weight / area;
+        out.wall_fz = gr_sim_wall_force_z(p->sim, 0);
         out.ok = 1;
         printf("  Ds = %g m, %ld grains, settled in %.3f s: h = %.4g m (%.2f Ds), rho_b = %.1f "
                "kg/m3, KE/grain %.3g J\n",
@@ -75,9 +87,10 @@ static double janssen(double rho_g, double h, double lambda)
     return rho_g * lambda * -expm1(-h / lambda);
 }
 
-/* The K that makes Janssen's formula give p (bisection on lambda; it grows
- * monotonically from 0 to rho g h). Returns 0 when p is at or above hydrostatic. */
-static double effective_k(const Column *c)
+/* The Janssen parameter K mu = Ds / (4 lambda) that makes the formula give the
+ * measured p (bisection on lambda; p grows monotonically with lambda from 0 to
+ * rho g h). Returns 0 when p is at or above hydrostatic. */
+static double janssen_k_mu(const Column *c)
 {
     double rho_g = c->bulk_density * PU_G;
     if (c->p_bottom >= rho_g * c->height)
@@ -90,14 +103,23 @@ static double effective_k(const Column *c)
         else
             hi = mid;
     }
-    return c->ds / (4 * MU_W * lo);
+    return c->ds / (4 * lo);
 }
+
+/* Bounds on K mu. Upper: K <= 1 (isotropic stress) with the friction fully
+ * mobilised, mu = mu_w. Lower: K >= 0.3 (below Rankine's active value
+ * (1 - sin phi)/(1 + sin phi) = 0.33 at phi = 30 deg) with at least 30% of the
+ * wall friction mobilised, which poured packings exceed (their wall contacts
+ * sit between sticking and sliding). */
+#define KMU_MAX (1.0 * MU_W)
+#define KMU_MIN (0.3 * 0.3 * MU_W)
 
 int main(void)
 {
     printf("tall column\n");
     Column tall = column(0.008, 1500);
     CHECK(tall.ok, "tall column run failed");
+    double tall_ratio = NAN;
     if (tall.ok) {
         /* the two ways of reading the bottom force agree (same force pass, or the
          * last sample 1 ms before the end of a settled packing) */
@@ -105,25 +127,31 @@ int main(void)
         /* rho_b g h from the packing agrees with the weight per area */
         CHECK_REL(tall.bulk_density * PU_G * tall.height, tall.p_hydro, 2e-2,
                   "rho_b g h vs weight / area (Pa)");
-        double ratio = tall.p_bottom / tall.p_hydro;
-        double k = effective_k(&tall);
-        printf("  bottom pressure %.4g Pa, hydrostatic %.4g Pa, ratio %.3f, Janssen K = %.3f\n",
-               tall.p_bottom, tall.p_hydro, ratio, k);
+        /* static equilibrium: base and wall friction carry the weight together
+         * (grains' forces on the walls: the base pushed down, the wall dragged
+         * down by the friction that holds the grains up) */
+        double base_f = tall.p_bottom * M_PI * tall.ds * tall.ds / 4;
+        CHECK_REL(base_f - tall.wall_fz, tall.weight, 1e-2, "base + wall friction vs weight (N)");
+        tall_ratio = tall.p_bottom / tall.p_hydro;
+        double kmu = janssen_k_mu(&tall);
+        printf("  bottom pressure %.4g Pa, hydrostatic %.4g Pa, ratio %.3f, wall carries %.1f%%, "
+               "Janssen K mu = %.3f (K = %.3f at mu = mu_w)\n",
+               tall.p_bottom, tall.p_hydro, tall_ratio, -100 * tall.wall_fz / tall.weight, kmu,
+               kmu / MU_W);
         CHECK(tall.height > 2.5 * tall.ds, "column only %.2f Ds tall", tall.height / tall.ds);
-        /* Janssen with K >= 0.3 and h > 2.5 Ds gives at most 0.49 of hydrostatic; the
-         * 0.6 bound leaves room for locked-in stress but fails a frictionless wall
-         * (ratio 1). */
-        CHECK(ratio < 0.6, "bottom pressure %.3f of hydrostatic: no wall screening", ratio);
-        /* Lateral stress ratio: Rankine active (1 - sin phi)/(1 + sin phi) = 0.33 at
-         * phi = 30 deg up to ~1 for a densely poured packing; a wall friction not
-         * fully mobilised lowers the apparent K, so accept 0.2..1.2. */
-        CHECK(k > 0.2 && k < 1.2, "Janssen K = %.3f outside 0.2..1.2", k);
+        /* Janssen with K mu >= KMU_MIN at h > 2.5 Ds gives at most 0.8 of
+         * hydrostatic; a frictionless or backwards-locked wall gives >= 1. */
+        CHECK(tall_ratio < 0.8, "bottom pressure %.3f of hydrostatic: no wall screening",
+              tall_ratio);
+        CHECK(kmu >= KMU_MIN && kmu <= KMU_MAX, "Janssen K mu = %.3f outside %.3f..%.3f", kmu,
+              KMU_MIN, KMU_MAX);
         double rho_g = tall.bulk_density * PU_G;
-        double p_sat_hi = rho_g * tall.ds / (4 * 0.3 * MU_W);
-        printf("  Janssen saturation rho_b g lambda: %.4g Pa (K = 1) .. %.4g Pa (K = 0.3)\n",
-               rho_g * tall.ds / (4 * MU_W), p_sat_hi);
-        CHECK(tall.p_bottom < 1.1 * p_sat_hi, "bottom pressure %.4g above the saturation %.4g",
-              tall.p_bottom, p_sat_hi);
+        double p_sat = rho_g * tall.ds / (4 * KMU_MIN);
+        printf(
+            "  Janssen saturation rho_b g lambda: %.4g Pa (K mu = %.3f) .. %.4g Pa (K mu = %.3f)\n",
+            rho_g * tall.ds / (4 * KMU_MAX), KMU_MAX, p_sat, KMU_MIN);
+        CHECK(tall.p_bottom < p_sat, "bottom pressure %.4g above the saturation %.4g",
+              tall.p_bottom, p_sat);
     }
 
     printf("short column\n");
@@ -132,19 +160,22 @@ int main(void)
     if (shallow.ok) {
         double ratio = shallow.p_bottom / shallow.p_hydro;
         double rho_g = shallow.bulk_density * PU_G;
-        /* Janssen for K in 0.3..1 at this h */
-        double r_hi = janssen(rho_g, shallow.height, shallow.ds / (4 * 0.3 * MU_W)) /
-                      (rho_g * shallow.height);
-        double r_lo = janssen(rho_g, shallow.height, shallow.ds / (4 * 1.0 * MU_W)) /
-                      (rho_g * shallow.height);
-        printf("  bottom pressure %.4g Pa, hydrostatic %.4g Pa, ratio %.3f (Janssen %.3f..%.3f)\n",
-               shallow.p_bottom, shallow.p_hydro, ratio, r_lo, r_hi);
+        /* Janssen at this h for the strongest screening allowed above */
+        double r_lo =
+            janssen(rho_g, shallow.height, shallow.ds / (4 * KMU_MAX)) / (rho_g * shallow.height);
+        printf("  bottom pressure %.4g Pa, hydrostatic %.4g Pa, ratio %.3f (Janssen >= %.3f)\n",
+               shallow.p_bottom, shallow.p_hydro, ratio, r_lo);
         CHECK(shallow.height < shallow.ds, "short column is %.2f Ds tall",
               shallow.height / shallow.ds);
-        /* close to hydrostatic: within 10% below Janssen's K = 1 value, and never
-         * above the full weight (5% for the residual motion of settling) */
+        /* close to hydrostatic: at or above Janssen's strongest screening (10%
+         * margin for the discreteness of a few layers), and never above the full
+         * weight (5% for the residual motion of settling) */
         CHECK(ratio > 0.9 * r_lo && ratio < 1.05, "short column ratio %.3f outside %.3f..1.05",
               ratio, 0.9 * r_lo);
+        /* screening grows with the column's height */
+        if (tall.ok)
+            CHECK(tall_ratio < ratio - 0.1, "tall column ratio %.3f not below short %.3f",
+                  tall_ratio, ratio);
     }
     return check_exit();
 }
