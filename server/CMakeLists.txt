@@ -33,12 +33,20 @@ if(EXISTS ${FUZZ_DIR}/fuzz_scene.c)
   add_executable(fuzz_scene_replay ${FUZZ_DIR}/fuzz_scene.c ${FUZZ_DIR}/replay.c)
   target_link_libraries(fuzz_scene_replay PRIVATE granary_api)
   add_test(NAME server_fuzz_scene_replay COMMAND fuzz_scene_replay ${FUZZ_DIR}/corpus)
-  set_tests_properties(server_fuzz_scene_replay PROPERTIES LABELS server TIMEOUT 300)
+  set_tests_properties(server_fuzz_scene_replay PROPERTIES LABELS "server;sanitize" TIMEOUT 300)
   if(CMAKE_C_COMPILER_ID MATCHES "Clang")
     add_executable(fuzz_scene ${FUZZ_DIR}/fuzz_scene.c)
     target_compile_options(fuzz_scene PRIVATE -fsanitize=fuzzer)
     target_link_options(fuzz_scene PRIVATE -fsanitize=fuzzer)
     target_link_libraries(fuzz_scene PRIVATE granary_api)
+    # A bounded fuzzing run (GRANARY_FUZZ_SECONDS, default 60); new inputs go to
+    # the build tree, the committed corpus is only read.
+    set(GRANARY_FUZZ_SECONDS 60 CACHE STRING "Seconds of the fuzz_scene test run")
+    file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/fuzz-corpus)
+    add_test(NAME server_fuzz_scene_run
+             COMMAND fuzz_scene -max_total_time=${GRANARY_FUZZ_SECONDS} -rss_limit_mb=2048
+                     -max_len=65536 ${CMAKE_CURRENT_BINARY_DIR}/fuzz-corpus ${FUZZ_DIR}/corpus)
+    set_tests_properties(server_fuzz_scene_run PROPERTIES LABELS "fuzz;sanitize" TIMEOUT 600)
   endif()
 endif()
 

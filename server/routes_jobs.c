@@ -139,6 +139,18 @@ int grd_route_jobs(const GrdRequest *rq, GrdResponse *rs)
         return 1;
     }
     if (is_delete) {
+        /* A sweep goes with its children (they need the parent's packing). */
+        GrdJob *kids = NULL;
+        int nkids = 0;
+        if (strcmp(job.process, "silo-sweep") == 0 && !job.parent[0] &&
+            grd_store_children(rq->app->store, id, &kids, &nkids) == 0) {
+            for (int i = 0; i < nkids; i++) {
+                if (strcmp(kids[i].status, "dismissed") != 0) {
+                    grd_queue_dismiss(rq->app, kids[i].id);
+                }
+            }
+        }
+        grd_jobs_free(kids, nkids);
         grd_job_free(&job);
         int rc = grd_queue_dismiss(rq->app, id);
         if (rc < 0 || grd_store_get(rq->app->store, id, &job) != 1) {

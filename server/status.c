@@ -38,7 +38,8 @@ json_t *grd_status_info(GrdApp *app, const GrdJob *job)
     json_t *links = json_array();
     snprintf(href, sizeof href, "/jobs/%s", job->id);
     json_array_append_new(links, link(href, "self", "this job"));
-    if (strcmp(job->status, "successful") == 0 || running) {
+    int sweep_parent = strcmp(job->process, "silo-sweep") == 0 && !job->parent[0];
+    if (!sweep_parent && (strcmp(job->status, "successful") == 0 || running)) {
         snprintf(href, sizeof href, "/jobs/%s/results", job->id);
         json_array_append_new(
             links, link(href, "http://www.opengis.net/def/rel/ogc/1.0/results", "results"));
@@ -49,7 +50,7 @@ json_t *grd_status_info(GrdApp *app, const GrdJob *job)
     }
 
     json_t *children = json_null();
-    if (strcmp(job->process, "silo-sweep") == 0 && !job->parent[0]) {
+    if (sweep_parent) {
         GrdJob *kids = NULL;
         int n = 0;
         children = json_array();

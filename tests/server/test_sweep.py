@@ -57,9 +57,10 @@ try:
                 grd.check(len(va) > 0 and list(map(repr, vb[-len(va):])) == list(map(repr, va)),
                           f"W/W_D={k['overweight']}: {name} equals the direct run's "
                           f"({len(va)} samples)")
-    succeeded = [k for k in kids if d.get(f"/jobs/{k['jobID']}").json()["status"] ==
-                 "successful"]
-    grd.check(len(succeeded) >= 1, "at least the unloaded child ran to the end")
+    r = d.request("DELETE", f"/jobs/{parent}")
+    grd.check(r.status == 200 and r.json()["status"] == "dismissed", "dismiss the sweep")
+    grd.check(all(d.get(f"/jobs/{k['jobID']}").json()["status"] == "dismissed" for k in kids),
+              "dismissing the sweep dismisses its children")
 finally:
     rc = d.stop()
     grd.check(rc == 0, f"daemon exits 0 on SIGTERM (got {rc})")
