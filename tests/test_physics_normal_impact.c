@@ -106,9 +106,9 @@ static void elastic_case(int wall)
         return;
     /* About 500 steps per contact: velocity Verlet's error is O((dt/t_c)^2) ~ 1e-5
      * and reading the end from a linear interpolation of the overlap adds about
-     * the same; 0.2% leaves room for the rounding of the 2.94328 constant. */
-    CHECK_REL(im.contact_time, tc, 2e-3, "contact time (s)");
-    CHECK_REL(im.max_overlap, dm, 2e-3, "peak overlap (m)");
+     * the same; 0.05% leaves room for the rounding of the 2.94328 constant. */
+    CHECK_REL(im.contact_time, tc, 5e-4, "contact time (s)");
+    CHECK_REL(im.max_overlap, dm, 5e-4, "peak overlap (m)");
     /* Elastic: no energy lost beyond the integrator's O((dt/t_c)^2). */
     CHECK_REL(im.restitution, 1.0, 1e-3, "restitution (e = 1)");
 }
@@ -124,7 +124,36 @@ static void restitution_case(int wall, double e)
     /* With F_n allowed negative the continuous restitution is exactly e. The
      * damping force uses the half-step velocity, a lag of dt/2 in a contact of
      * ~500 steps: a first-order error of order (1 - e) dt / t_c < 0.1%. */
-    CHECK_REL(im.restitution, e, 3e-3, "restitution");
+    CHECK_REL(im.restitution, e, 1e-3, "restitution");
+}
+
+/* The same head-on impact integrated here directly (1-D: overlap and normal
+ * velocity, reduced mass m*, radius R*) with velocity Verlet and the LIGGGHTS
+ * hertz law, from the same start gap: what the engine must reproduce step for
+ * step, whatever the time-discretisation error of the law itself. */
+static double reference_restitution(int wall, double e, double v, double dt, double gap)
+{
+    const double r = PU_D / 2;
+    double m = pu_grain_mass(PU_D, PU_RHO) / (wall ? 1 : 2), rs = wall ? r : r / 2;
+    double ys = pu_ystar_same(PU_Y, PU_NU);
+    double beta = log(e) / sqrt(log(e) * log(e) + M_PI * M_PI);
+    double delta = -gap, vn = -v, f = 0; /* vn: rate of separation */
+    int started = 0;
+    for (long s = 0; s < 10000000; s++) {
+        vn += dt / 2 * f / m;
+        delta -= dt * vn;
+        f = 0;
+        if (delta > 0) {
+            started = 1;
+            double sq = sqrt(rs * delta);
+            double gn = -2 * sqrt(5.0 / 6.0) * beta * sqrt(2 * ys * sq * m);
+            f = 4.0 / 3.0 * ys * sq * delta - gn * vn;
+        }
+        vn += dt / 2 * f / m;
+        if (started && delta <= 0)
+            break;
+    }
+    return vn / v;
 }
 
 /* At the paper's dt a contact lasts 8-11 steps, so one impact's restitution
@@ -134,7 +163,7 @@ static void phase_averaged_case(int wall, double e)
 {
     const double v = 1.0, dt = 5e-6;
     const int nphase = 10;
-    double sum = 0, lo = 1e9, hi = -1e9;
+    double sum = 0, lo = 1e9, hi = -1e9, ref_sum = 0, worst = 0;
     int n = 0;
     for (int k = 0; k < nphase; k++) {
         double gap = v * dt * (k + 0.5) / nphase;
@@ -142,6 +171,9 @@ static void phase_averaged_case(int wall, double e)
         if (!im.ok)
             continue;
         sum += im.restitution;
+        double ref = reference_restitution(wall, e, v, dt, gap);
+        ref_sum += ref;
+        worst = fmax(worst, fabs(im.restitution - ref));
         lo = fmin(lo, im.restitution);
         hi = fmax(hi, im.restitution);
         n++;
@@ -151,12 +183,19 @@ static void phase_averaged_case(int wall, double e)
     CHECK(n == nphase, "only %d of %d impacts completed", n, nphase);
     if (n == 0)
         return;
-    /* Expected: a spread of about +-0.5% from the phase at 1 m/s; the average
-     * over phases leaves the O((dt/t_c)^2) ~ 1% integrator error at ~10 steps per
-     * contact. 1.5% on the mean, 3% on every single impact. */
-    CHECK_REL(sum / n, e, 1.5e-2, "phase-averaged restitution");
-    CHECK_REL(lo, e, 3e-2, "lowest single-phase restitution");
-    CHECK_REL(hi, e, 3e-2, "highest single-phase restitution");
+    /* The engine against the direct integration of the same steps: only the
+     * order of floating-point operations differs. */
+    CHECK_ABS(worst, 0.0, 1e-6, "largest |e - e_direct| over the phases");
+    /* Theory. With ~10 steps per contact the restitution of one impact depends
+     * on where in a step the contact starts: +-0.5% at e = 0.95 (for the
+     * paper's law at 1 m/s). The damping force uses the half-step
+     * velocity, a first-order error of order gamma_n dt / m* ~ 0.1 (1 - e) that
+     * the phase average does not remove: ~0.1% at e = 0.95, 2% at e = 0.5. */
+    double tol_mean = e > 0.9 ? 5e-3 : 3e-2, tol_one = e > 0.9 ? 1e-2 : 6e-2;
+    printf("  direct integration: phase-averaged e = %.5f\n", ref_sum / n);
+    CHECK_REL(sum / n, e, tol_mean, "phase-averaged restitution");
+    CHECK_REL(lo, e, tol_one, "lowest single-phase restitution");
+    CHECK_REL(hi, e, tol_one, "highest single-phase restitution");
 }
 
 int main(void)
@@ -166,6 +205,7 @@ int main(void)
         restitution_case(wall, 0.95);
         restitution_case(wall, 0.5);
         phase_averaged_case(wall, 0.95);
+        phase_averaged_case(wall, 0.5);
     }
     return check_exit();
 }
