@@ -261,6 +261,16 @@ async function main() {
       }
     }
     check(points > 0 && worst <= 1e-12, `profile v_z(r) at z = ${pr.z} m equals the API's (${points} points, max diff ${worst})`);
+    // The field through the discharge: one map per ticked block, one colour scale.
+    await page.waitForSelector('#heatmap-stages .panel[data-ready="1"]', { timeout: 60000 });
+    const stages = await page.evaluate(() => [...document.querySelectorAll('#heatmap-stages .panel')].map((p) => {
+      const id = p.dataset.chart || p.querySelector('[data-chart]').dataset.chart;
+      const opt = window.__granaryCharts[id].getOption();
+      return { block: p.dataset.block, n: opt.series[0].data.length, min: opt.visualMap[0].min, max: opt.visualMap[0].max };
+    }));
+    check(stages.length === blocksUsed.length && stages.every((x) => x.n > 0),
+      `one heat map per ticked block (${stages.map((x) => `#${x.block}: ${x.n} bins`).join(', ')})`);
+    check(stages.every((x) => x.min === stages[0].min && x.max === stages[0].max), 'the block heat maps share one colour scale');
     await page.selectOption('#profile-kind', 'vzs');
     await page.waitForFunction(() => document.getElementById('panel-profile-0').dataset.kind === 'vzs', null, { timeout: 30000 });
     await shot(page, '04-run-finished');

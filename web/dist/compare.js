@@ -6,7 +6,7 @@ import { get, listJobs, result } from './api.js';
 import { el, clear, num } from './util.js';
 import { chartPanel, lineOption } from './charts.js';
 import { explain, jobLabel, overweightOf, badge } from './jobs-common.js';
-import { defaultBlockSize, zViews, gridZ0, series, pairs, seriesCsv } from './views.js';
+import { defaultBlockSize, zViews, gridZ0, gridTop, series, pairs, seriesCsv } from './views.js';
 
 const PROFILE_KINDS = [
   ['vzs', 'v*_z(r) = v_z/v_z(0,0)', 'v*_z', 'vz', true],
@@ -148,9 +148,15 @@ export function mount(view, params) {
     await Promise.all(views.map(async (v, i) => {
       const panel = profilePanels[i];
       const missing = [];
-      const docs = await Promise.all(ok.map((r) => result(r.job.jobID, 'profile', {
+      const inGrid = ok.filter((r) => gridZ0(r.summary) + v.h < gridTop(r.summary));
+      if (!inGrid.length) {
+        panel.dispose();
+        panel.setStatus('above the binned grid of every run');
+        return;
+      }
+      const docs = await Promise.all(ok.map((r) => (gridZ0(r.summary) + v.h >= gridTop(r.summary) ? null : result(r.job.jobID, 'profile', {
         name, z: gridZ0(r.summary) + v.h, block, size, scaled: scaled ? 'true' : undefined,
-      }).catch((e) => { missing.push(`${r.label}: ${explain(e)}`); return null; })));
+      }).catch((e) => { missing.push(`${r.label}: ${explain(e)}`); return null; }))));
       panel.set(lineOption({ xName: 'r (m)', yName,
         series: ok.map((r, j) => ({ name: r.label, data: docs[j] ? pairs(docs[j].r, docs[j].values) : [] })) }));
       Object.assign(panel.panel.dataset, { kind, y: yName, block: String(block), size: String(size), ready: '1' });

@@ -5,9 +5,9 @@
 // While the job runs everything refreshes from what the daemon has written.
 import { poll, result, del, resultPath } from './api.js';
 import { el, clear, num, when, duration } from './util.js';
-import { chartPanel, lineOption, heatmapOption } from './charts.js';
+import { chartPanel, lineOption, heatmapOption, fieldRange } from './charts.js';
 import { badge, progressBar, stageText, etaText, explain, isRunning, overweightOf } from './jobs-common.js';
-import { FIELD_NAMES, defaultBlockSize, zViews, gridZ0, series, notReady, pairs, seriesCsv } from './views.js';
+import { FIELD_NAMES, defaultBlockSize, zViews, gridZ0, gridTop, series, notReady, pairs, seriesCsv } from './views.js';
 
 const STATUS_MS = 2000;
 const RESULTS_MS = 5000;
@@ -43,7 +43,7 @@ export function mount(view, { id }) {
     csv: () => seriesCsv(grains.chart && grains.chart.getOption(), 't (s)', 'grains') });
 
   // Heat map controls
-  const fieldSel = el('select', { id: 'heatmap-field', onchange: () => drawHeatmap() },
+  const fieldSel = el('select', { id: 'heatmap-field', onchange: () => { drawHeatmap(); drawStages(); } },
     ...FIELD_NAMES.map(([v, t]) => el('option', { value: v }, t)));
   const blockSel = el('select', { id: 'heatmap-block', onchange: () => drawHeatmap() });
   const sizeInput = el('input', { id: 'block-size', type: 'number', min: '1', step: '1', style: 'width:8em',
@@ -64,6 +64,15 @@ export function mount(view, { id }) {
     el('label', {}, 'Field', fieldSel), el('label', {}, 'Block', blockSel),
     el('label', {}, 'Block size (grains)', sizeInput)));
 
+  // The same field for the blocks ticked below, side by side on one colour
+  // scale: the discharge's stages as in the paper's Fig. 2.
+  const stagesGrid = el('div', { class: 'grid four', id: 'heatmap-stages' });
+  const stagesBox = el('section', { class: 'panel' },
+    el('header', {}, el('h3', {}, 'The field through the discharge')),
+    el('p', { class: 'note' }, 'The chosen field for each block ticked under the profiles, on one colour scale (Fig. 2 shows v_z at four column heights).'),
+    stagesGrid);
+  let stagePanels = [];
+
   // Profile controls
   const kindSel = el('select', { id: 'profile-kind', onchange: () => drawProfiles() },
     ...PROFILE_KINDS.map(([v, t]) => el('option', { value: v }, t)));
@@ -79,7 +88,7 @@ export function mount(view, { id }) {
 
   view.append(el('h2', {}, `Run ${id}`), statusBox, childrenBox, summaryBox,
     el('div', { class: 'grid' }, flow.panel, pressure.panel, grains.panel),
-    el('div', { class: 'grid wide' }, heat.panel), profilesBox);
+    el('div', { class: 'grid wide' }, heat.panel), stagesBox, profilesBox);
 
   // ---- status -----------------------------------------------------------
   async function pollStatus() {
@@ -244,10 +253,15 @@ export function mount(view, { id }) {
           userPicked = true;
           if (c.checked) chosenBlocks.add(b.index); else chosenBlocks.delete(b.index);
           drawProfiles();
+          drawStages();
         } });
       return el('label', {}, c, blockLabel(b));
     }));
-    await Promise.all([drawHeatmap(), drawProfiles()]);
+    await Promise.all([drawHeatmap(), drawProfiles(), drawStages()]);
+  }
+
+  function shortLabel(b) {
+    return `#${b.index}` + (Number.isFinite(b.height) ? ` h≈${(b.height * 1000).toFixed(0)} mm` : '');
   }
 
   function blockLabel(b) {
@@ -275,6 +289,43 @@ export function mount(view, { id }) {
     }
   }
 
+  let stageGen = 0;
+  async function drawStages() {
+    if (!blocks.length) return;
+    const gen = ++stageGen; // a later call supersedes this one
+    const chosen = blocks.filter((b) => chosenBlocks.has(b.index));
+    const name = fieldSel.value;
+    stagePanels.forEach((p) => p.dispose());
+    clear(stagesGrid);
+    stagePanels = chosen.map((b) => {
+      const p = chartPanel(`stage-${b.index}`, blockLabel(b).split(' (')[0] +
+        (Number.isFinite(b.height) ? ` · h ≈ ${(b.height * 1000).toFixed(0)} mm` : ''), {
+        height: 420,
+        csv: () => p.doc && { header: ['z (m)', 'r (m)', `${p.doc.name} (${p.doc.unit})`, 'count'],
+          rows: p.doc.z.flatMap((z, iz) => p.doc.r.map((r, ir) => [z, r, p.doc.values[iz][ir], p.doc.count[iz][ir]])) },
+      });
+      stagesGrid.append(p.panel);
+      return p;
+    });
+    try {
+      const docs = await Promise.all(chosen.map((b) => result(id, 'field', { name, block: b.index, size: blockSize })));
+      if (gen !== stageGen || stopped) return;
+      const range = fieldRange(docs);
+      const z0 = gridZ0(summary);
+      const lines = zViews(summary).map((v) => ({ z: z0 + v.h, label: v.label }));
+      docs.forEach((doc, i) => {
+        const p = stagePanels[i];
+        if (!p) return;
+        p.doc = doc;
+        p.setHeight(Math.max(360, Math.min(700, doc.nz * 4 + 90)));
+        p.set(heatmapOption(doc, { zLines: lines, range, compact: true }));
+        Object.assign(p.panel.dataset, { field: name, block: String(chosen[i].index), size: String(blockSize), ready: '1' });
+      });
+    } catch (e) {
+      stagePanels.forEach((p) => p.setStatus(explain(e), true));
+    }
+  }
+
   async function drawProfiles() {
     const views = zViews(summary);
     if (!views.length || !blocks.length) return;
@@ -295,12 +346,16 @@ export function mount(view, { id }) {
     await Promise.all(views.map(async (v, i) => {
       const panel = profilePanels[i];
       try {
+        const top = gridTop(summary);
+        if (z0 + v.h >= top) {
+          panel.dispose();
+          panel.setStatus(`above the binned grid (top at ${(top * 1000).toFixed(1)} mm)`);
+          return;
+        }
         const docs = await Promise.all(chosen.map((b) => result(id, 'profile', {
           name, z: z0 + v.h, block: b.index, size: blockSize, scaled: scaled ? 'true' : undefined })));
         panel.set(lineOption({ xName: 'r (m)', yName,
-          series: docs.map((d, j) => ({ name: blockLabel(chosen[j]).split(',')[0] +
-            (Number.isFinite(chosen[j].height) ? ` h≈${(chosen[j].height * 1000).toFixed(0)} mm` : ''),
-          data: pairs(d.r, d.values) })) }));
+          series: docs.map((d, j) => ({ name: shortLabel(chosen[j]), data: pairs(d.r, d.values) })) }));
         Object.assign(panel.panel.dataset, { kind, y: yName, name, z: String(z0 + v.h),
           blocks: chosen.map((b) => b.index).join(','), size: String(blockSize), ready: '1' });
         panel.setStatus(`${title}, bin at z = ${(docs[0] ? docs[0].z * 1000 : NaN).toFixed(1)} mm`);
@@ -320,6 +375,6 @@ export function mount(view, { id }) {
   return () => {
     stopped = true;
     timers.forEach(clearTimeout);
-    [flow, pressure, grains, heat, ...profilePanels].forEach((p) => p.dispose());
+    [flow, pressure, grains, heat, ...profilePanels, ...stagePanels].forEach((p) => p.dispose());
   };
 }

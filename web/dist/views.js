@@ -41,6 +41,13 @@ export function gridZ0(summary) {
   return Number.isFinite(g.base_z) ? g.base_z : 0;
 }
 
+// Height of the top of the binned grid (m); Infinity when not known yet.
+export function gridTop(summary) {
+  const f = (summary && summary.fields) || {};
+  if (!Number.isFinite(f.nz) || !Number.isFinite(f.bin_size) || !(f.nz > 0)) return Infinity;
+  return gridZ0(summary) + f.nz * f.bin_size;
+}
+
 let maxPointsKnown = true;
 export async function series(jobId, names, maxPoints = 3000) {
   const params = { names: names.join(',') };

@@ -106,7 +106,8 @@ export function lineOption({ xName, yName, series, xLog = false, yLog = false, x
 
 // field: the API's field document; zLines: [{z (m), label}]. Bins with no
 // grain over the selection are left blank rather than drawn as 0.
-export function heatmapOption(field, { zLines = [], title = '' } = {}) {
+// range: [min, max] of the colour scale (shared by small multiples), else the data's.
+export function heatmapOption(field, { zLines = [], title = '', range = null, compact = false } = {}) {
   const mm = (m) => (m * 1000).toFixed(1);
   const rLabels = field.r.map(mm);
   const zLabels = field.z.map(mm);
@@ -123,6 +124,7 @@ export function heatmapOption(field, { zLines = [], title = '' } = {}) {
       hi = Math.max(hi, v);
     }
   }
+  if (range && Number.isFinite(range[0]) && Number.isFinite(range[1])) [lo, hi] = range;
   if (!Number.isFinite(lo)) { lo = 0; hi = 1; }
   if (lo === hi) { hi = lo + 1e-12; }
   const rows = zLines
@@ -135,12 +137,13 @@ export function heatmapOption(field, { zLines = [], title = '' } = {}) {
       formatter: (p) => `r = ${rLabels[p.value[0]]} mm, z = ${zLabels[p.value[1]]} mm<br>` +
         `${field.name} = ${Number(p.value[2]).toPrecision(4)} ${field.unit}`,
     },
-    grid: { left: 64, right: 96, top: title ? 28 : 12, bottom: 48 },
+    grid: { left: compact ? 52 : 64, right: compact ? 72 : 96, top: title ? 28 : 12, bottom: 48 },
     xAxis: { type: 'category', data: rLabels, name: 'r (mm)', ...axisStyle, splitArea: { show: false } },
     yAxis: { type: 'category', data: zLabels, name: 'z (mm)', ...axisStyle, nameGap: 44 },
     visualMap: {
       type: 'continuous', min: lo, max: hi, calculable: true, orient: 'vertical', right: 4,
-      top: 'middle', itemHeight: 200, text: [`${field.name} (${field.unit})`, ''],
+      top: 'middle', itemHeight: compact ? 140 : 200, itemWidth: compact ? 12 : 20,
+      text: [`${field.name} (${field.unit})`, ''],
       precision: 4,
       inRange: { color: ['#313695', '#4575b4', '#74add1', '#abd9e9', '#e0f3f8', '#ffffbf',
         '#fee090', '#fdae61', '#f46d43', '#d73027', '#a50026'] },
@@ -162,4 +165,21 @@ export function heatmapOption(field, { zLines = [], title = '' } = {}) {
 
 export function colour(i) {
   return PALETTE[i % PALETTE.length];
+}
+
+// [min, max] over the bins that hold grains of several field documents.
+export function fieldRange(docs) {
+  let lo = Infinity;
+  let hi = -Infinity;
+  for (const f of docs) {
+    for (let iz = 0; iz < f.nz; iz++) {
+      for (let ir = 0; ir < f.nr; ir++) {
+        const v = f.values[iz][ir];
+        if (v === null || !(f.count[iz][ir] > 0)) continue;
+        lo = Math.min(lo, v);
+        hi = Math.max(hi, v);
+      }
+    }
+  }
+  return [lo, hi];
 }
