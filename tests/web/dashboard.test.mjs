@@ -18,7 +18,18 @@ import { fileURLToPath } from 'node:url';
 const here = dirname(fileURLToPath(import.meta.url));
 const root = resolve(here, '..', '..');
 const require = createRequire(join(root, 'web', 'package.json'));
-const { chromium } = require('playwright-core');
+let chromium;
+try {
+  ({ chromium } = require('playwright-core'));
+} catch (e) {
+  console.error('playwright-core is missing: run `npm ci` in web/');
+  process.exit(1);
+}
+const chromiumPath = process.env.CHROMIUM || '/usr/bin/chromium';
+if (!existsSync(chromiumPath)) {
+  console.error(`no chromium at ${chromiumPath}: apt-get install chromium (or set CHROMIUM)`);
+  process.exit(1);
+}
 
 const args = process.argv.slice(2);
 const argOf = (name, def) => {
@@ -144,7 +155,7 @@ async function main() {
   console.log(`granaryd at ${d.base} (data ${d.dir})`);
   const profile = mkdtempSync(join(tmpdir(), 'granary-chromium-'));
   const context = await chromium.launchPersistentContext(profile, {
-    executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+    executablePath: chromiumPath,
     headless: true,
     args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
       '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic'],

@@ -1,0 +1,14 @@
+# The dashboard's browser test (label web): Debian's chromium driven by
+# playwright-core against the granaryd of this build. Registered when node is
+# found; the test itself fails with the reason when chromium or web/'s npm
+# packages (npm ci) are missing, so a CI without them does not pass silently.
+find_program(GRANARY_NODE node)
+if(GRANARY_NODE AND TARGET granaryd)
+  add_test(NAME test_web_dashboard
+           COMMAND ${GRANARY_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard.test.mjs
+                   --granaryd $<TARGET_FILE:granaryd>
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(test_web_dashboard PROPERTIES LABELS "web" TIMEOUT 900)
+else()
+  message(STATUS "tests/web: node or granaryd missing, browser test not registered")
+endif()
