@@ -332,11 +332,13 @@ static void test_abort(const GrScene *scene)
 }
 
 /* A child writes up to step 2490 and dies without closing; the parent resumes
- * from a checkpoint at step 1500 and completes the run. */
-static void test_resume(const GrScene *scene)
+ * from a checkpoint at `at` and completes the run. At step 1000 (the discharge's
+ * first step) the engine repeats the stage's begin and the records and frames
+ * of that step, which are in the file already. */
+static void test_resume(const GrScene *scene, long at)
 {
     char path[128];
-    snprintf(path, sizeof path, "%s/resumed.h5", dir);
+    snprintf(path, sizeof path, "%s/resumed%ld.h5", dir, at);
     pid_t pid = fork();
     if (pid == 0) {
         GrError err = {0};
@@ -352,14 +354,19 @@ static void test_resume(const GrScene *scene)
     CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0, "child writer exit %d", status);
 
     GrError err = {0};
-    GrResultWriter *w = gr_result_resume(path, 1500, &err);
+    GrResultWriter *w = gr_result_resume(path, at, &err);
     CHECK(w != NULL, "resume: %s", err.message);
     if (!w)
         return;
     GrObserver o = gr_result_observer(w);
-    /* the run continues after step 1500: records from 1510, frames from 2000 */
-    series(&o, 1510, 1990);
-    feed(&o, 2000, END_AT);
+    if (at == DISCHARGE_AT) {
+        event(&o, GR_EVENT_STAGE_BEGIN, 2, GR_STAGE_DISCHARGE, DISCHARGE_AT, NULL, &packing);
+        feed(&o, DISCHARGE_AT, END_AT);
+    } else {
+        /* the run continues after step 1500: records from 1510, frames from 2000 */
+        series(&o, 1510, 1990);
+        feed(&o, 2000, END_AT);
+    }
     CHECK(gr_result_finish(w, &err) == GR_OK, "finish after resume: %s", err.message);
     check_complete(path);
 }
@@ -404,8 +411,10 @@ int main(void)
     test_complete(&scene);
     printf("aborted run\n");
     test_abort(&scene);
-    printf("resumed run\n");
-    test_resume(&scene);
+    printf("resumed run (checkpoint at step 1500)\n");
+    test_resume(&scene, 1500);
+    printf("resumed run (checkpoint at the discharge's first step)\n");
+    test_resume(&scene, DISCHARGE_AT);
     printf("closed and resumed run\n");
     test_close_resume(&scene);
     char cmd[160];

@@ -45,6 +45,8 @@ static GrStatus fields_create(GrResultWriter *w, const GrFieldSnapshot *s, GrErr
 
 GrStatus gr_result_fields_add(GrResultWriter *w, const GrFieldSnapshot *s, GrError *err)
 {
+    if (s->step <= w->last_field_step)
+        return GR_OK; /* already in the file (a resumed run repeating its checkpoint step) */
     if (s->nr <= 0 || s->nz <= 0)
         return gr_error_set(err, GR_ERR_INVALID, NULL, "field snapshot of %d x %d bins", s->nz,
                             s->nr);
@@ -72,6 +74,8 @@ GrStatus gr_result_fields_add(GrResultWriter *w, const GrFieldSnapshot *s, GrErr
         st = h5u_append(w->file, "/fields/time", H5T_NATIVE_DOUBLE, 1, &s->time, err);
     if (st == GR_OK)
         st = h5u_append(w->file, "/fields/grains_in_silo", H5T_NATIVE_INT64, 1, &gis, err);
+    if (st == GR_OK)
+        w->last_field_step = s->step;
     return st;
 }
 
@@ -133,6 +137,8 @@ GrStatus gr_result_particles_add(GrResultWriter *w, const GrParticleSnapshot *s,
 {
     if (!h5u_exists(w->file, "/particles/grains"))
         return GR_OK; /* the scene asked for no particle data */
+    if (s->step <= w->last_particle_step)
+        return GR_OK; /* already in the file */
     GrStatus st = GR_OK;
     if (!h5u_exists(w->file, "/particles/grains/id/value")) {
         if (s->n > w->particle_rows)

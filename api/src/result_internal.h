@@ -27,6 +27,9 @@ struct GrResultWriter {
     long particle_rows;
     int64_t *p_id;
     double *p_pos, *p_vel, *p_ang, *p_rad;
+    /* Last step written per kind: a resumed engine may repeat the records of
+     * the checkpoint's own step, which are already in the file. */
+    long last_series_step, last_field_step, last_particle_step;
     int failed; /* a write failed: later callbacks refuse, finish fails */
 };
 
@@ -53,6 +56,9 @@ GrStatus gr_result_particles_add(GrResultWriter *w, const GrParticleSnapshot *s,
 GrStatus gr_result_frames_truncate(GrResultWriter *w, long step, GrError *err);
 
 GrStatus gr_result_derived_write(GrResultWriter *w, GrError *err);
+
+/* Last value of an int64 step dataset, -1 when it is empty or absent. */
+long gr_result_last_step(hid_t file, const char *step_path);
 
 /* Rows of a dataset group whose `step` dataset holds steps <= step (steps are
  * written in increasing order). */

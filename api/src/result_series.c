@@ -97,6 +97,9 @@ GrStatus gr_result_series_create(GrResultWriter *w, GrError *err)
 
 GrStatus gr_result_series_add(GrResultWriter *w, const GrSeriesRecord *rec, GrError *err)
 {
+    if (rec->step <= w->last_series_step)
+        return GR_OK;
+    w->last_series_step = rec->step;
     w->block[w->nblock++] = *rec;
     return w->nblock == GR_RESULT_BLOCK ? gr_result_series_flush(w, err) : GR_OK;
 }
@@ -186,6 +189,19 @@ GrStatus gr_result_rows_upto(hid_t file, const char *step_path, long step, hsize
     free(steps);
     *rows = k;
     return GR_OK;
+}
+
+long gr_result_last_step(hid_t file, const char *step_path)
+{
+    if (!h5u_exists(file, step_path))
+        return -1;
+    int64_t *steps = NULL;
+    hsize_t n = 0;
+    if (h5u_read_all(file, step_path, H5T_NATIVE_INT64, (void **)&steps, &n, NULL) != GR_OK)
+        return -1;
+    long last = n > 0 ? (long)steps[n - 1] : -1;
+    free(steps);
+    return last;
 }
 
 GrStatus gr_result_series_truncate(GrResultWriter *w, long step, GrError *err)

@@ -184,6 +184,7 @@ static GrResultWriter *writer_new(const char *path, GrError *err)
     snprintf(w->path, sizeof w->path, "%s", path);
     snprintf(w->part, sizeof w->part, "%s.part", path);
     w->file = H5I_INVALID_HID;
+    w->last_series_step = w->last_field_step = w->last_particle_step = -1;
     return w;
 }
 
@@ -294,6 +295,9 @@ GrResultWriter *gr_result_resume(const char *path, long step, GrError *err)
         st = gr_error_set(err, GR_ERR_IO, NULL, "HDF5: cannot drop '/derived'");
     if (st == GR_OK && H5Fflush(w->file, H5F_SCOPE_GLOBAL) < 0)
         st = gr_error_set(err, GR_ERR_IO, NULL, "cannot flush '%s'", w->part);
+    w->last_series_step = gr_result_last_step(w->file, "/observables/grains/step");
+    w->last_field_step = gr_result_last_step(w->file, "/fields/step");
+    w->last_particle_step = gr_result_last_step(w->file, "/particles/grains/position/step");
     if (st != GR_OK) {
         H5Fclose(w->file);
         writer_free(w);
@@ -318,8 +322,32 @@ static GrStatus write_packing(GrResultWriter *w, const GrPackingInfo *p, GrError
     return st;
 }
 
+/* Whether the last stage row is this stage, begun at this step and still open:
+ * a resumed run re-announcing the stage its checkpoint sat in front of. */
+static int same_open_row(GrResultWriter *w, const GrStageEvent *ev)
+{
+    int32_t *index = NULL;
+    int64_t *begin = NULL, *end = NULL;
+    hsize_t n = 0, n1 = 0, n2 = 0;
+    int same = 0;
+    if (h5u_read_all(w->file, "/stages/index", H5T_NATIVE_INT32, (void **)&index, &n, NULL) ==
+            GR_OK &&
+        h5u_read_all(w->file, "/stages/begin_step", H5T_NATIVE_INT64, (void **)&begin, &n1, NULL) ==
+            GR_OK &&
+        h5u_read_all(w->file, "/stages/end_step", H5T_NATIVE_INT64, (void **)&end, &n2, NULL) ==
+            GR_OK &&
+        n > 0 && n1 == n && n2 == n)
+        same = index[n - 1] == ev->stage && begin[n - 1] == ev->step && end[n - 1] < 0;
+    free(index);
+    free(begin);
+    free(end);
+    return same;
+}
+
 static GrStatus stage_begin(GrResultWriter *w, const GrStageEvent *ev, GrError *err)
 {
+    if (same_open_row(w, ev))
+        return ev->packing ? write_packing(w, ev->packing, err) : GR_OK;
     int32_t index = ev->stage;
     int64_t begin = ev->step, end = -1;
     double nan = NAN;
