@@ -33,9 +33,11 @@ static inline void gr_contact(const GrPairCoef *c, double rstar, double mstar, d
                               GrContactOut *out)
 {
     double srd = sqrt(rstar * delta);
-    double sn = 2.0 * c->ystar * srd;
     double kn = (4.0 / 3.0) * c->ystar * srd;
-    double gn = c->gfac * sqrt(sn * mstar);
+    /* gamma_n = gfac sqrt(S_n m*) with S_n = 2 Y* srd, and gamma_t likewise
+     * with S_t = 8 G* srd: one square root q = sqrt(m* srd) serves both */
+    double q = sqrt(mstar * srd);
+    double gn = c->gn_fac * q;
     double vn = vr[0] * n[0] + vr[1] * n[1] + vr[2] * n[2];
     double fn = kn * delta - gn * vn;
     out->fn = fn;
@@ -85,7 +87,7 @@ static inline void gr_contact(const GrPairCoef *c, double rstar, double mstar, d
         xi[1] = -ft[1] / kt;
         xi[2] = -ft[2] / kt;
     } else {
-        double gt = c->gfac * sqrt(st * mstar);
+        double gt = c->gt_fac * q;
         ft[0] -= gt * vtr[0];
         ft[1] -= gt * vtr[1];
         ft[2] -= gt * vtr[2];

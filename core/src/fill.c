@@ -49,16 +49,25 @@ void gr_rng_seed(uint64_t s[4], uint64_t seed)
     }
 }
 
+/* The last batch is out of the way when it fell below its slab, or when it
+ * landed: its mean speed dropped well under the insertion speed (a batch still
+ * falling is never slower than that). */
 static int batch_left_slab(const GrSim *sim)
 {
     const GrStore *s = &sim->s;
+    double vland = 0.1 * fmax(fabs(sim->scene.fill.velocity), sqrt(9.81 * 2.0 * sim->rmax));
+    double speed = 0.0;
+    long n = 0;
+    int above = 0;
     for (long i = 0; i < s->n; i++) {
         if (GR_GONE(s->pos[i]) || s->id[i] < sim->run.batch_first)
             continue;
-        if (s->pos[i].z > sim->run.batch_floor - sim->rmax)
-            return 0;
+        const GrV4 v = s->vel[i];
+        speed += sqrt(v.x * v.x + v.y * v.y + v.z * v.z);
+        n++;
+        above |= s->pos[i].z > sim->run.batch_floor - sim->rmax;
     }
-    return 1;
+    return !above || (n > 0 && speed / (double)n < vland);
 }
 
 int gr_fill_done(const GrSim *sim)
@@ -138,7 +147,6 @@ GrStatus gr_fill_step(GrSim *sim, int *inserted_any, GrError *err)
         if (isfinite(top))
             floor_z = fmax(floor_z, top + 0.5 * dmax);
     }
-    double rin = f->radius - rmax;
     double vol_slab = M_PI * f->radius * f->radius * f->height;
     double vmean = M_PI / 6.0 * f->diameter * f->diameter * f->diameter;
     long want = (long)floor(f->packing_fraction * vol_slab / vmean);
@@ -192,7 +200,6 @@ GrStatus gr_fill_step(GrSim *sim, int *inserted_any, GrError *err)
         double th = 2.0 * M_PI * gr_rng_uniform(run->rng);
         double x[3] = {f->center[0] + rr * cos(th), f->center[1] + rr * sin(th),
                        floor_z + r + (f->height - 2.0 * r) * gr_rng_uniform(run->rng)};
-        (void)rin;
         if (!grid_free_at(&g, x, r))
             continue;
         grid_put(&g, x, r);

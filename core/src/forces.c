@@ -39,6 +39,12 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
         const GrV4 vi = vel[i];
         double fi[4] = {0, 0, 0, 0}, ti[3] = {0, 0, 0};
         const int mi = mat[i];
+        double wi[3] = {0, 0, 0};
+        if (rot) {
+            wi[0] = omg[i].x;
+            wi[1] = omg[i].y;
+            wi[2] = omg[i].z;
+        }
         for (int32_t p = nb->start[i]; p < nb->start[i + 1]; p++) {
             const int32_t j = nb->j[p];
             const GrV4 pj = pos[j];
@@ -68,7 +74,6 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
             GrContactOut o;
             const GrPairCoef *c = &sim->coef[mi][mat[j]];
             if (rot) {
-                double wi[3] = {omg[i].x, omg[i].y, omg[i].z};
                 double wj[3] = {omg[j].x, omg[j].y, omg[j].z};
                 gr_contact(c, rstar, mstar, delta, n, vr, ci, cj, wi, wj, xi, dt, &o);
                 ti[0] += o.ti[0];

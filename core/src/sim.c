@@ -25,6 +25,8 @@ static GrPairCoef pair_coef(const GrMaterial *a, const GrMaterial *b, const GrPa
     double beta = le / sqrt(le * le + M_PI * M_PI);
     c.gfac = -2.0 * sqrt(5.0 / 6.0) * beta;
     c.mu = law->friction;
+    c.gn_fac = c.gfac * sqrt(2.0 * c.ystar);
+    c.gt_fac = c.gfac * sqrt(8.0 * c.gstar);
     return c;
 }
 

@@ -26,10 +26,12 @@ typedef struct GrV4 {
 
 /* Per material pair: the constants of the Hertz law. */
 typedef struct GrPairCoef {
-    double ystar; /* effective Young's modulus Y* (Pa) */
-    double gstar; /* effective shear modulus G* (Pa) */
-    double gfac;  /* -2 sqrt(5/6) beta >= 0, damping factor */
-    double mu;    /* Coulomb friction */
+    double ystar;  /* effective Young's modulus Y* (Pa) */
+    double gstar;  /* effective shear modulus G* (Pa) */
+    double gfac;   /* -2 sqrt(5/6) beta >= 0, damping factor */
+    double mu;     /* Coulomb friction */
+    double gn_fac; /* gfac sqrt(2 Y*): gamma_n = gn_fac sqrt(m* sqrt(R* delta)) */
+    double gt_fac; /* gfac sqrt(8 G*) */
 } GrPairCoef;
 
 /* A grain whose radius is 0 has left the scene: it is parked far away until

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Installs the Debian packages the project needs, only those missing.
+# Sourced by deploy/run and deploy/test; GRANARY_PACKAGES_EXTRA adds more.
+set -euo pipefail
+
+GRANARY_BUILD_PACKAGES=(build-essential cmake pkg-config libjansson-dev libhdf5-dev hdf5-tools
+    libmicrohttpd-dev libsqlite3-dev libcurl4-openssl-dev)
+GRANARY_TEST_PACKAGES=(clang clang-format python3 nodejs npm chromium curl)
+
+granary_install() {
+    local missing=()
+    for p in "$@"; do
+        dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+    done
+    if [ ${#missing[@]} -gt 0 ]; then
+        echo "installing: ${missing[*]}"
+        local sudo=""
+        [ "$(id -u)" -eq 0 ] || sudo="sudo"
+        $sudo apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+    fi
+}
