@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "check.h"
@@ -326,8 +327,59 @@ static void check_series_csv(GrResultView *v)
     json_decref(s);
 }
 
-int main(void)
+/* Reader mode (a second process, as `granary fetch` on a running job would
+ * be): opens the file the parent's writer holds open and prints the number of
+ * blocks of 100 grains; exit 0 when the views answer. */
+static int reader_main(const char *path)
 {
+    GrError err;
+    GrResultView *v = gr_view_open(path, &err);
+    if (!v) {
+        fprintf(stderr, "reader: %s\n", err.message);
+        return 2;
+    }
+    GrViewQuery q = gr_view_query_default();
+    q.size = 100;
+    json_t *b = gr_view_blocks(v, &q, &err);
+    json_t *s = gr_view_summary(v, &err);
+    int rc = b && s ? 0 : 3;
+    if (b)
+        printf("%zu\n", json_array_size(json_object_get(b, "blocks")));
+    json_decref(b);
+    json_decref(s);
+    gr_view_close(v);
+    return rc;
+}
+
+/* Runs this program in reader mode on path; returns the block count it printed or -1. */
+static long other_process_blocks(const char *self, const char *path)
+{
+    int fd[2];
+    if (pipe(fd) != 0)
+        return -1;
+    pid_t pid = fork();
+    if (pid == 0) {
+        dup2(fd[1], 1);
+        close(fd[0]);
+        close(fd[1]);
+        execl(self, self, "--reader", path, (char *)NULL);
+        _exit(127);
+    }
+    close(fd[1]);
+    char buf[64] = {0};
+    ssize_t n = read(fd[0], buf, sizeof buf - 1);
+    close(fd[0]);
+    int status = 0;
+    if (pid < 0 || waitpid(pid, &status, 0) != pid || !WIFEXITED(status) ||
+        WEXITSTATUS(status) != 0 || n <= 0)
+        return -1;
+    return strtol(buf, NULL, 10);
+}
+
+int main(int argc, char **argv)
+{
+    if (argc == 3 && strcmp(argv[1], "--reader") == 0)
+        return reader_main(argv[2]);
     char dir[] = "/tmp/granary-view-XXXXXX";
     if (!mkdtemp(dir)) {
         perror("mkdtemp");
@@ -363,6 +415,10 @@ int main(void)
 
     CHECK(feed(w, &err) == 0, "feeding the writer: %s", err.message);
     CHECK(gr_result_flush(w, &err) == GR_OK, "flush: %s", err.message);
+
+    /* Another process reads the file the writer still holds open (file locking off). */
+    long nb = other_process_blocks("/proc/self/exe", path);
+    CHECK(nb == 4, "a second process reads the live .part: %ld blocks (expected 4)", nb);
 
     /* The run is still going: the live views. */
     json_t *live = NULL;
