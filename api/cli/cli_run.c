@@ -2,6 +2,7 @@
  * display, optional saving of the settled packing (--save-packing) and starting
  * from a saved one (--packing). The observer given to the engine chains the
  * result writer's callbacks with the display and the packing save. */
+#include <math.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -204,11 +205,15 @@ static void print_summary(RunCtx *c, const char *path, double wall)
         return;
     }
     printf("result: %s\n", path);
-    printf("steady flow rate Q     %.6g grains/s\n", s.steady_rate);
-    printf("Q / Q_Beverloo         %.4g (Q_B = %.6g grains/s)\n", s.steady_over_beverloo,
-           s.beverloo_rate);
-    printf("bulk density           %.6g kg/m3 (solid fraction %.4g)\n", s.bulk_density,
-           s.solid_fraction);
+    if (isnan(s.steady_rate)) {
+        printf("no discharge in this scene: no flow rate\n");
+    } else {
+        printf("steady flow rate Q     %.6g grains/s\n", s.steady_rate);
+        printf("Q / Q_Beverloo         %.4g (Q_B = %.6g grains/s)\n", s.steady_over_beverloo,
+               s.beverloo_rate);
+        printf("bulk density           %.6g kg/m3 (solid fraction %.4g)\n", s.bulk_density,
+               s.solid_fraction);
+    }
     printf("particle-steps/s       %.4g\n", wall > 0 ? c->particle_steps / wall : 0.0);
     printf("wall time              %.1f s\n", wall);
 }

@@ -197,7 +197,7 @@ GrStatus gr_result_derived_write(GrResultWriter *w, GrError *err)
     Series s = {0};
     if (d.found && (st = load_series(w->file, &d, &s, err)) != GR_OK)
         return st;
-    double steady = 0.0, onset = NAN, duration = NAN;
+    double steady = NAN, onset = NAN, duration = NAN; /* NaN: no discharge was measured */
     if (s.n > 0) {
         gr_flow_rate_series(s.t, s.discharged, s.n, window > 0 ? window : 0.0, s.q);
         /* Column height for the mean grain: a monodisperse estimate. */
