@@ -35,7 +35,14 @@ if(EXISTS ${FUZZ_DIR}/fuzz_scene.c)
   add_test(NAME server_fuzz_scene_replay COMMAND fuzz_scene_replay ${FUZZ_DIR}/corpus)
   set_tests_properties(server_fuzz_scene_replay PROPERTIES LABELS "server;sanitize" TIMEOUT 300)
   if(CMAKE_C_COMPILER_ID MATCHES "Clang")
-    add_executable(fuzz_scene ${FUZZ_DIR}/fuzz_scene.c)
+    # The parser's own sources are compiled into the target, instrumented for
+    # coverage; the rest comes from the libraries (their scene objects are then
+    # never pulled from the archives).
+    file(GLOB FUZZ_PARSER_SOURCES ${PROJECT_SOURCE_DIR}/api/src/scene_*.c
+         ${PROJECT_SOURCE_DIR}/core/src/scene.c ${PROJECT_SOURCE_DIR}/core/src/error.c)
+    add_executable(fuzz_scene ${FUZZ_DIR}/fuzz_scene.c ${FUZZ_PARSER_SOURCES})
+    target_include_directories(fuzz_scene PRIVATE ${PROJECT_SOURCE_DIR}/api/src
+                               ${PROJECT_SOURCE_DIR}/core/src)
     target_compile_options(fuzz_scene PRIVATE -fsanitize=fuzzer)
     target_link_options(fuzz_scene PRIVATE -fsanitize=fuzzer)
     target_link_libraries(fuzz_scene PRIVATE granary_api)
