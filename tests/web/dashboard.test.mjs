@@ -310,7 +310,7 @@ async function main() {
     await page.selectOption('#process', 'silo-sweep');
     await page.selectOption('#scene-source', 'json');
     await setText(page, '#scene-json', JSON.stringify(latticeScene({ piston: true }), null, 1));
-    await page.fill('#overweights', '4, 20, 114');
+    await page.fill('#overweights', '0.5, 1, 2');
     await page.click('#submit-button');
     await page.waitForURL(/#\/run\//, { timeout: 15000 });
     const parent = decodeURIComponent(page.url().split('#/run/')[1]);
