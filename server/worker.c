@@ -3,12 +3,15 @@
  * dismiss and shutdown requests; then record the outcome.
  *
  * Crash safety: in on_sync (the engine's canonical points) at most every
- * cfg.checkpoint_s wall seconds, the result writer is flushed first and the
- * state saved next (atomically, by gr_state_write), so the result file always
- * holds at least every record up to the checkpoint. A resumed run restores the
- * state and asks the writer to drop the records after the restored step (taken
- * from the restored simulation itself, so the database and the checkpoint file
- * can never disagree about it).
+ * cfg.checkpoint_s wall seconds, the result writer is flushed, a copy of the
+ * result file is taken (result.ckpt.h5: temporary name, fsync, rename), and the
+ * state is saved last (atomically, by gr_state_write). The copy matters: a
+ * process killed while HDF5 is writing can leave the live file torn, while the
+ * copy was taken between two writes of this same thread. A resumed run puts the
+ * copy back, restores the state and asks the writer to drop the records after
+ * the restored step (taken from the restored simulation itself, so the database
+ * and the checkpoint file can never disagree about it). The price is a second
+ * copy of the result file on disk while the job runs.
  *
  * Shutdown: the job stops at its next sync point after writing a checkpoint
  * (or, if none comes within a few seconds, at its next callback with the
@@ -50,6 +53,7 @@ typedef struct JobRun {
     GrPackingInfo packing;
     GrSiloInfo silo;
     char dir[PATH_MAX], result[PATH_MAX], part[PATH_MAX], ckpt[PATH_MAX], packing_path[PATH_MAX];
+    char result_ckpt[PATH_MAX]; /* copy of the .part file at the last checkpoint */
 } JobRun;
 
 /* Non-zero when the run must stop now. */
@@ -84,6 +88,15 @@ static int write_checkpoint(JobRun *r, GrSim *sim)
         fprintf(stderr, "granaryd: job %s: result flush before checkpoint failed: %s\n", r->job->id,
                 err.message);
         return -1;
+    }
+    if (r->writer) {
+        char tmp[PATH_MAX + 8];
+        snprintf(tmp, sizeof tmp, "%s.tmp", r->result_ckpt);
+        if (grd_copy_file(r->part, tmp) != 0 || rename(tmp, r->result_ckpt) != 0) {
+            unlink(tmp);
+            fprintf(stderr, "granaryd: job %s: cannot copy the result file\n", r->job->id);
+            return -1;
+        }
     }
     GrState st;
     memset(&st, 0, sizeof st);
@@ -275,6 +288,16 @@ static GrSim *make_sim(JobRun *r, const GrScene *scene, const GrRunOptions *opt,
 /* The result writer: resumed when the run resumes and the .part file is there. */
 static GrResultWriter *make_writer(JobRun *r, const GrScene *scene, int resumed, GrError *err)
 {
+    if (resumed && grd_file_exists(r->result_ckpt)) {
+        /* Back to the copy taken with the checkpoint: the live file may be torn. */
+        char tmp[PATH_MAX + 8];
+        snprintf(tmp, sizeof tmp, "%s.tmp", r->part);
+        if (grd_copy_file(r->result_ckpt, tmp) != 0 || rename(tmp, r->part) != 0) {
+            unlink(tmp);
+            fprintf(stderr, "granaryd: job %s: cannot restore the result file\n", r->job->id);
+            return NULL;
+        }
+    }
     if (resumed && grd_file_exists(r->part)) {
         GrError e2;
         gr_error_clear(&e2);
@@ -374,6 +397,7 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
         grd_job_path(r->part, sizeof r->part, dd, job->id, "result.h5.part") != 0 ||
         grd_job_path(r->ckpt, sizeof r->ckpt, dd, job->id, "checkpoint.h5") != 0 ||
         grd_job_path(r->packing_path, sizeof r->packing_path, dd, job->id, "packing.h5") != 0 ||
+        grd_job_path(r->result_ckpt, sizeof r->result_ckpt, dd, job->id, "result.ckpt.h5") != 0 ||
         grd_mkdirs(r->dir) != 0) {
         set_final(r, "failed", "cannot create the job's directory", "I/O error");
         return;
@@ -412,6 +436,7 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
             gr_sim_free(r->sim);
             unlink(r->ckpt);
             unlink(r->part);
+            unlink(r->result_ckpt);
             r->sim = make_sim(r, &scene, &opt, &resumed, &err);
             r->writer = r->sim ? make_writer(r, &scene, 0, &err) : NULL;
         }
@@ -462,6 +487,7 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
         if (gr_result_finish(r->writer, &err) == GR_OK) {
             r->writer = NULL;
             unlink(r->ckpt);
+            unlink(r->result_ckpt);
             set_final(r, "successful", "finished", NULL);
         } else {
             r->writer = NULL;
@@ -475,6 +501,7 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
             r->writer = NULL;
         }
         unlink(r->ckpt);
+        unlink(r->result_ckpt);
         set_final(r, "failed", msg, err.message[0] ? err.message : gr_status_name(rc));
     }
 }

@@ -76,13 +76,15 @@ try:
         grd.check(d.get(f"/jobs/{job}").json()["status"] == "running",
                   "after SIGTERM the job stays running and resumes")
     fin = d.wait(job, timeout=180)
-    grd.check(fin["status"] == "successful", f"resumed job successful ({fin['message']})")
+    grd.check(fin["status"] == "successful",
+              f"resumed job successful ({fin['message']}: {fin['granary']['error']})")
     grd.check("resumed" in d.log_text(), "the log says the job resumed")
     compare(os.path.join(d.job_dir(ref), "result.h5"), os.path.join(d.job_dir(job), "result.h5"),
             "resumed vs uninterrupted")
     grd.check(d.wait(queued)["status"] == "successful", "the queued job ran after the restart")
-    grd.check(not os.path.exists(os.path.join(d.job_dir(job), "checkpoint.h5")),
-              "checkpoint removed once the job finished")
+    grd.check(not os.path.exists(os.path.join(d.job_dir(job), "checkpoint.h5")) and
+              not os.path.exists(os.path.join(d.job_dir(job), "result.ckpt.h5")),
+              "checkpoint and result copy removed once the job finished")
 finally:
     rc = d.stop()
     grd.check(rc == 0, f"daemon exits 0 on SIGTERM (got {rc})")
