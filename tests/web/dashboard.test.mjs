@@ -40,6 +40,7 @@ const binDir = process.env.GRANARY_BINARY_DIR || join(root, 'build');
 const granaryd = resolve(argOf('--granaryd', join(binDir, 'server', 'granaryd')));
 const keep = args.includes('--keep');
 const sweep = args.includes('--sweep') || process.env.GRANARY_WEB_SWEEP === '1';
+const usePreset = process.env.GRANARY_WEB_SCENE === 'preset';
 const artifacts = join(root, 'tests', 'artifacts', 'web');
 const JOB_TIMEOUT_MS = Number(process.env.GRANARY_WEB_JOB_TIMEOUT_MS || 600000);
 
@@ -202,7 +203,7 @@ async function main() {
     // runs 1.5 s of simulated time (an unreachable threshold), so the page is
     // seen refreshing while the job runs; the whole job takes well under a minute.
     await page.fill('input[name="/silo/orifice_diameter"]', '0.004');
-    if ((process.env.GRANARY_WEB_SCENE || 'lattice') !== 'preset') {
+    if (!usePreset) {
       await page.selectOption('#scene-source', 'json');
       await setText(page, '#scene-json', JSON.stringify(latticeScene({ n: 300, settle: 1.5, settleKe: 1e-30 }), null, 1));
     }
@@ -226,7 +227,8 @@ async function main() {
       if (!live && seen.size >= 2) { live = true; await shot(page, '03-run-live'); }
       await sleep(1000);
     }
-    check(seen.size >= 2, `the run page refreshed while the job ran (grains series lengths ${[...seen].join(', ')})`);
+    if (usePreset) console.log('  skip the refresh check (the preset job is too short to watch)');
+    else check(seen.size >= 2, `the run page refreshed while the job ran (grains series lengths ${[...seen].join(', ')})`);
     await page.waitForSelector('#status-kv[data-status="successful"], #status-kv[data-status="failed"]',
       { timeout: 30000 });
     const status = await page.getAttribute('#status-kv', 'data-status');
