@@ -12,3 +12,8 @@ foreach(src ${TEST_SOURCES})
   set_tests_properties(${name} PROPERTIES LABELS "${CMAKE_MATCH_1}" TIMEOUT 900
                        ENVIRONMENT "OMP_WAIT_POLICY=passive;GRANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR};GRANARY_BINARY_DIR=${PROJECT_BINARY_DIR}")
 endforeach()
+
+# Browser tests of the dashboard (need granaryd, node and Debian's chromium).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/web/CMakeLists.txt)
+  add_subdirectory(web)
+endif()

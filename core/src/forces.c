@@ -31,6 +31,8 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
     GrV4 *trq = s->trq;
     const int32_t *mat = s->mat;
     const double dt = sim->dt;
+    const int mono = sim->mono;
+    const double mono_rstar = sim->mono_rstar, mono_mstar = sim->mono_mstar;
     double maxov = 0.0;
     long maxg = -1, ncont = 0;
 
@@ -68,8 +70,14 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
             ncont++;
             const GrV4 vj = vel[j];
             double vr[3] = {vi.x - vj.x, vi.y - vj.y, vi.z - vj.z};
-            double rstar = pi.w * pj.w / rsum;
-            double mstar = 1.0 / (vi.w + vj.w);
+            double rstar, mstar;
+            if (mono) { /* one size and density: no divisions */
+                rstar = mono_rstar;
+                mstar = mono_mstar;
+            } else {
+                rstar = pi.w * pj.w / rsum;
+                mstar = 1.0 / (vi.w + vj.w);
+            }
             double ci = pi.w - 0.5 * delta, cj = pj.w - 0.5 * delta;
             GrContactOut o;
             const GrPairCoef *c = &sim->coef[mi][mat[j]];

@@ -314,7 +314,8 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
 #pragma omp parallel for schedule(dynamic, 512) num_threads(nt) if (n > 8192)
     for (long i = 0; i < n; i++)
         scan_pairs(sim, i, nb->j + nb->start[i]);
-    memset(nb->xi, 0, (size_t)np * 3 * sizeof *nb->xi);
+    if (np > 0)
+        memset(nb->xi, 0, (size_t)np * 3 * sizeof *nb->xi);
     nb->npairs = np;
     nb->nlist_grains = n;
 

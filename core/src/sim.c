@@ -82,6 +82,35 @@ static void find_geometry(GrSim *sim)
     si->grain_mass = rho * M_PI / 6.0 * d * d * d;
 }
 
+/* One size and one density: the effective radius and mass of every pair are
+ * constants, which spares two divisions per contact. */
+static void find_mono(GrSim *sim)
+{
+    const GrScene *sc = &sim->scene;
+    double d = -1.0, rho = -1.0;
+    int mono = 1;
+    if (sc->fill.count > 0) {
+        d = sc->fill.diameter;
+        rho = sc->materials[sc->fill.material].density;
+        mono = sc->fill.diameter_spread == 0.0;
+    }
+    for (long i = 0; i < sc->grains.n && mono; i++) {
+        double di = sc->grains.diameter[i], ri = sc->materials[sc->grains.material[i]].density;
+        if (d < 0) {
+            d = di;
+            rho = ri;
+        }
+        mono = di == d && ri == rho;
+    }
+    sim->mono = mono && d > 0;
+    if (sim->mono) {
+        double r = 0.5 * d;
+        double m = rho * 4.0 / 3.0 * M_PI * r * r * r;
+        sim->mono_rstar = r * r / (r + r);
+        sim->mono_mstar = 1.0 / (1.0 / m + 1.0 / m);
+    }
+}
+
 GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, GrError *err)
 {
     if (gr_scene_check(scene, err) != GR_OK)
@@ -111,6 +140,7 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, GrError *err)
     sim->rmax = 0.5 * gr_scene_max_diameter(sc);
     sim->overlap_limit = sc->numerics.max_overlap * gr_scene_min_diameter(sc);
     find_geometry(sim);
+    find_mono(sim);
 
     long cap = sc->fill.count + sc->grains.n;
     GrNeigh *nb = &sim->nb;

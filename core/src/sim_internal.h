@@ -152,6 +152,8 @@ struct GrSim {
     double skin;
     double rmax;
     double overlap_limit; /* absolute, m */
+    int mono;             /* every grain of one radius and one density */
+    double mono_rstar, mono_mstar;
     GrStore s;
     GrNeigh nb;
     GrPiston piston;

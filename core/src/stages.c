@@ -200,8 +200,23 @@ static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus 
             run->in_silo = in;
             if (in <= st->grains_left)
                 return "condition";
-            if (st->stall_time > 0 && run->time - run->last_exit_time > st->stall_time)
-                return "stall";
+            if (st->stall_time > 0 && run->time - run->stage_t0 > st->stall_time) {
+                /* a flat base keeps a residual heap that only trickles: the
+                 * flow has ended when the last stall_time saw fewer than
+                 * 1 + 0.5% of the starting grains leave */
+                double since = run->time - st->stall_time;
+                long lo = 0, hi = sim->nexits;
+                while (lo < hi) {
+                    long mid = lo + (hi - lo) / 2;
+                    if (sim->exit_time[mid] <= since)
+                        lo = mid + 1;
+                    else
+                        hi = mid;
+                }
+                long recent = sim->nexits - lo;
+                if ((double)recent < 1.0 + 0.005 * (double)run->grains_at_start)
+                    return "stall";
+            }
         }
         break;
     case GR_STAGE_RUN:

@@ -462,7 +462,8 @@ GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrSta
         gr_sim_free(sim);
         return NULL;
     }
-    memcpy(sim->exit_time, st->exit_time, (size_t)st->nexits * sizeof(double));
+    if (st->nexits > 0)
+        memcpy(sim->exit_time, st->exit_time, (size_t)st->nexits * sizeof(double));
     sim->nexits = st->nexits;
 
     /* Histories go through the carry buffers of the first rebuild, keyed by
