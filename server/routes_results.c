@@ -13,6 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "granary/result_view.h"
@@ -183,10 +184,19 @@ int grd_route_results(const GrdRequest *rq, GrdResponse *rs)
     gr_error_clear(&err);
     GrResultView *v = gr_view_open(path, &err);
     if (!v) {
-        if (grd_file_exists(path) || grd_file_exists(part)) {
-            view_error(rq, rs, &err);
-        } else {
+        /* The writer may be creating the file, or closing and renaming it at the
+         * end: look once more a moment later. A running job's file that still
+         * cannot be opened is not ready yet. */
+        struct timespec ts = {0, 100 * 1000 * 1000};
+        nanosleep(&ts, NULL);
+        gr_error_clear(&err);
+        v = gr_view_open(path, &err);
+    }
+    if (!v) {
+        if (strcmp(job.status, "running") == 0 || !grd_file_exists(path)) {
             not_ready(rq, rs, &job);
+        } else {
+            view_error(rq, rs, &err);
         }
         grd_job_free(&job);
         return 1;

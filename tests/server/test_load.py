@@ -1,6 +1,8 @@
 """Load: 50 concurrent clients poll job status (with If-None-Match) and fetch
-result slices of 2 running jobs for 30 s. No request may fail; the latency
-percentiles are printed (p99 must stay under 2 s on a loaded 2-core machine)."""
+result slices of 2 running jobs for 30 s, while a third, short job starts,
+finishes and is read the same way (its file is closed and renamed under the
+readers). No request may fail; the latency percentiles are printed (p99 must
+stay under 2 s on a loaded 2-core machine)."""
 import os
 import random
 import threading
@@ -24,7 +26,7 @@ def jammed_silo(seed):
     return s
 
 
-d = grd.Daemon("--jobs", "2", "--threads", "1", "--per-ip", "200", "--http-threads", "4").start()
+d = grd.Daemon("--jobs", "3", "--threads", "1", "--per-ip", "200", "--http-threads", "4").start()
 try:
     jobs = [d.submit(jammed_silo(s)).json()["jobID"] for s in (1, 2)]
     t0 = time.time()
@@ -36,6 +38,7 @@ try:
         time.sleep(0.2)
     grd.check(ready, "both jobs are discharging and have field snapshots")
 
+    short = d.submit(scenes.lattice_silo(seed=9, discharge_time=0.3)).json()["jobID"]
     lat, errors, codes = [], [], {}
     lock = threading.Lock()
     stop = time.time() + SECONDS
@@ -44,7 +47,7 @@ try:
         rnd = random.Random(k)
         etags = {}
         while time.time() < stop:
-            j = rnd.choice(jobs)
+            j = rnd.choice(jobs + [short])
             kind = rnd.random()
             headers = {}
             if kind < 0.5:
@@ -60,6 +63,7 @@ try:
             else:
                 path = f"/jobs/{j}/results/summary"
             req = urllib.request.Request(d.url + path, headers=headers)
+            detail = b""
             t = time.perf_counter()
             try:
                 with urllib.request.urlopen(req, timeout=30) as r:
@@ -67,16 +71,21 @@ try:
                     code = r.status
                     if path == f"/jobs/{j}":
                         etags[j] = r.headers["ETag"]
-            except urllib.error.HTTPError as e:
+            except urllib.error.HTTPError as e:  # noqa: PERF203
                 code = e.code
-                e.read()
+                detail = e.read()[:400]
+                if code >= 500:
+                    print(f"  {code} on {path}: {detail}", flush=True)
             except Exception as e:  # noqa: BLE001 - any transport failure is a failure
                 code = repr(e)
             dt = time.perf_counter() - t
             with lock:
                 lat.append(dt)
                 codes[code] = codes.get(code, 0) + 1
-                if code not in (200, 304):
+                # The short job has no result file until it starts.
+                starting = j == short and "/results" in path and (
+                    code == 404 or (code == 400 and b"no field snapshot" in detail))
+                if code not in (200, 304) and not starting:
                     errors.append((path, code))
             time.sleep(rnd.uniform(0.0, 0.1))
 
@@ -98,6 +107,11 @@ try:
     rate = [float(l.split()[1]) for l in d.get("/metrics").body.decode().splitlines()
             if l.startswith("granary_particle_steps_per_second")]
     grd.check(rate and rate[0] > 0, f"metrics show the simulation speed ({rate})")
+    fin = d.get(f"/jobs/{short}").json()
+    grd.check(fin["status"] == "successful", f"the short job finished under load ({fin['message']})")
+    h5 = os.path.join(d.job_dir(short), "result.h5")
+    grd.check(len(grd.h5_values(h5, "/observables/grains_in_silo/value")) > 10,
+              "its result file is intact")
     for j in jobs:
         grd.check(d.request("DELETE", f"/jobs/{j}").json()["status"] == "dismissed",
                   "dismissed after the load")
