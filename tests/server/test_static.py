@@ -1,0 +1,56 @@
+"""The dashboard's static files: index at / for browsers (the JSON landing page
+for API clients), content types, pre-compressed .gz for gzip clients, and no
+way out of the web directory."""
+import gzip
+import http.client
+import os
+import tempfile
+
+import grd
+
+web = tempfile.mkdtemp(prefix="granary-web-")
+open(os.path.join(web, "index.html"), "w").write("<!doctype html><title>granary</title>")
+os.makedirs(os.path.join(web, "assets"))
+js = b"console.log('granary');\n" * 50
+open(os.path.join(web, "assets", "app.js"), "wb").write(js)
+open(os.path.join(web, "assets", "app.js.gz"), "wb").write(gzip.compress(js))
+open(os.path.join(web, ".secret"), "w").write("no")
+
+
+def get(d, path, headers=None):
+    c = http.client.HTTPConnection("127.0.0.1", d.port, timeout=10)
+    c.request("GET", path, headers=headers or {})
+    r = c.getresponse()
+    body = r.read()
+    c.close()
+    return r.status, dict(r.getheaders()), body
+
+
+d = grd.Daemon("--web-dir", web).start()
+try:
+    st, h, body = get(d, "/", {"Accept": "text/html,application/xhtml+xml"})
+    grd.check(st == 200 and h["Content-Type"].startswith("text/html") and b"granary" in body,
+              "a browser gets index.html at /")
+    st, h, body = get(d, "/", {"Accept": "application/json"})
+    grd.check(st == 200 and h["Content-Type"] == "application/json" and b"links" in body,
+              "an API client gets the landing page at /")
+    st, h, body = get(d, "/?f=html")
+    grd.check(st == 200 and b"<!doctype" in body, "?f=html gives the dashboard")
+    st, h, body = get(d, "/assets/app.js")
+    grd.check(st == 200 and h["Content-Type"].startswith("text/javascript") and body == js,
+              "plain file with its content type")
+    st, h, body = get(d, "/assets/app.js", {"Accept-Encoding": "gzip, deflate"})
+    grd.check(st == 200 and h.get("Content-Encoding") == "gzip" and
+              gzip.decompress(body) == js, "the .gz sibling for gzip clients")
+    for bad in ("/.secret", "/assets/../../etc/passwd", "/assets/%2e%2e/index.html",
+                "/assets//app.js", "/assets"):
+        st, h, body = get(d, bad)
+        grd.check(st == 404 and h["Content-Type"] == "application/problem+json",
+                  f"{bad} -> {st}")
+    # libmicrohttpd decodes %00 into a string end: the file before it, never more.
+    st, h, body = get(d, "/assets/app.js%00.html")
+    grd.check(st == 404 or body == js, f"/assets/app.js%00.html -> {st}, inside the web dir")
+finally:
+    grd.check(d.stop() == 0, "daemon exits 0 on SIGTERM")
+    d.cleanup()
+grd.finish()
