@@ -323,6 +323,19 @@ static void check_series_csv(GrResultView *v)
     CHECK(s10 && json_array_size(json_object_get(s10, "time")) == 10, "max_points=10");
     CHECK_ABS(num(json_array_get(json_object_get(s10, "time"), 9)), 4.0, 1e-12,
               "strided series keeps the last sample");
+    double last = num(json_array_get(json_object_get(s, "grains_in_silo"), 400));
+    CHECK_ABS(num(json_array_get(json_object_get(s10, "grains_in_silo"), 9)), last, 0.0,
+              "strided series reads the values at the kept samples");
+    CHECK_ABS(num(json_array_get(json_object_get(s10, "step"), 9)), 4000.0, 0.0,
+              "strided series reads the steps at the kept samples");
+    q.max_points = 0;
+    q.t0 = 1.0 - 1e-9;
+    q.t1 = 2.0 + 1e-9;
+    json_t *sw = gr_view_series(v, &q, &err);
+    CHECK(sw && json_array_size(json_object_get(sw, "time")) == 101, "t0..t1 keeps 101 samples");
+    CHECK_ABS(num(json_array_get(json_object_get(sw, "discharged"), 0)), 50.0, 0.0,
+              "windowed series starts at t0 (50 grains out at t = 1 s)");
+    json_decref(sw);
     json_decref(s10);
     json_decref(s);
 }

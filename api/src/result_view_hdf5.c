@@ -229,6 +229,53 @@ GrStatus rv_read_strings(hid_t file, const char *path, char **out, long *n, size
     return st;
 }
 
+GrStatus rv_read_selected(hid_t file, const char *path, const long *idx, long m, double *out,
+                          GrError *err)
+{
+    if (m == 0)
+        return GR_OK;
+    long n = rv_length(file, path);
+    if (n <= idx[m - 1])
+        return gr_error_set(err, GR_ERR_IO, "", "result dataset %s is shorter than expected", path);
+    if (m * 4 > n) { /* most of it: one contiguous read is cheaper than points */
+        double *all = NULL;
+        long got = 0;
+        GrStatus st = rv_read_1d(file, path, &all, &got, err);
+        if (st == GR_OK && got <= idx[m - 1])
+            st = gr_error_set(err, GR_ERR_IO, "", "result dataset %s is shorter than expected",
+                              path);
+        for (long j = 0; st == GR_OK && j < m; j++)
+            out[j] = all[idx[j]];
+        free(all);
+        return st;
+    }
+    hsize_t *coord = malloc((size_t)m * sizeof *coord);
+    if (!coord)
+        return gr_error_set(err, GR_ERR_NOMEM, "", "out of memory reading %s", path);
+    for (long j = 0; j < m; j++)
+        coord[j] = (hsize_t)idx[j];
+    GrStatus st = GR_OK;
+    H5E_BEGIN_TRY
+    {
+        hid_t d = H5Dopen2(file, path, H5P_DEFAULT);
+        hid_t fs = d >= 0 ? H5Dget_space(d) : -1;
+        hsize_t count = (hsize_t)m;
+        hid_t ms = H5Screate_simple(1, &count, NULL);
+        if (fs < 0 || ms < 0 || H5Sselect_elements(fs, H5S_SELECT_SET, (size_t)m, coord) < 0 ||
+            H5Dread(d, H5T_NATIVE_DOUBLE, ms, fs, H5P_DEFAULT, out) < 0)
+            st = gr_error_set(err, GR_ERR_IO, "", "cannot read samples of result dataset %s", path);
+        if (ms >= 0)
+            H5Sclose(ms);
+        if (fs >= 0)
+            H5Sclose(fs);
+        if (d >= 0)
+            H5Dclose(d);
+    }
+    H5E_END_TRY;
+    free(coord);
+    return st;
+}
+
 int rv_attr_double(hid_t file, const char *obj, const char *name, double *out)
 {
     if (!rv_exists(file, obj))

@@ -22,6 +22,10 @@ int rv_exists(hid_t file, const char *path);
 
 /* A 1-D dataset as doubles (any numeric type). Absent: *out = NULL, *n = 0, GR_OK. */
 GrStatus rv_read_1d(hid_t file, const char *path, double **out, long *n, GrError *err);
+/* Elements idx[0..m) (increasing) of a 1-D dataset as doubles into out[m]: a
+ * point selection when they are few, one whole read otherwise. */
+GrStatus rv_read_selected(hid_t file, const char *path, const long *idx, long m, double *out,
+                          GrError *err);
 /* Length of a dataset's first dimension, 0 when absent. */
 long rv_length(hid_t file, const char *path);
 

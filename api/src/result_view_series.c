@@ -59,34 +59,45 @@ json_t *gr_view_series(GrResultView *v, const GrViewQuery *q, GrError *err)
         gr_error_set(err, GR_ERR_INVALID, "/query/names", "no series name given");
         return NULL;
     }
+    /* Only the time axis is read whole (for the t0/t1 window); the other
+     * columns are read at the kept samples, so a strided view of a long run
+     * costs little more than its points. */
     char path[128];
     double *time = NULL, *step = NULL, *vals[32] = {0};
-    long nt = 0, ns = 0, n = 0;
+    long nt = 0, n = 0, m = 0;
     snprintf(path, sizeof path, "/observables/%s/time", names[0]);
     GrStatus st = rv_read_1d(v->file, path, &time, &nt, err);
+    n = nt;
     snprintf(path, sizeof path, "/observables/%s/step", names[0]);
-    if (st == GR_OK)
-        st = rv_read_1d(v->file, path, &step, &ns, err);
-    n = nt < ns ? nt : ns;
-    for (int i = 0; st == GR_OK && i < nn; i++) {
-        long m;
+    long ns = rv_length(v->file, path);
+    n = ns < n ? ns : n;
+    for (int i = 0; i < nn; i++) {
         snprintf(path, sizeof path, "/observables/%s/value", names[i]);
-        st = rv_read_1d(v->file, path, &vals[i], &m, err);
-        n = m < n ? m : n; /* series still being flushed: keep the common part */
+        long len = rv_length(v->file, path);
+        n = len < n ? len : n; /* series still being flushed: keep the common part */
     }
     json_t *doc = NULL;
     long *idx = st == GR_OK ? malloc((size_t)(n > 0 ? n : 1) * sizeof *idx) : NULL;
     if (st == GR_OK && !idx)
         st = gr_error_set(err, GR_ERR_NOMEM, "", "out of memory for a series view");
     if (st == GR_OK) {
-        long m = rv_select(time, n, q, idx);
-        /* Gather the kept samples in place (idx is increasing). */
-        for (long j = 0; j < m; j++) {
-            time[j] = time[idx[j]];
-            step[j] = step[idx[j]];
-            for (int i = 0; i < nn; i++)
-                vals[i][j] = vals[i][idx[j]];
+        m = rv_select(time, n, q, idx);
+        step = malloc((size_t)(m > 0 ? m : 1) * sizeof *step);
+        if (!step)
+            st = gr_error_set(err, GR_ERR_NOMEM, "", "out of memory for a series view");
+        snprintf(path, sizeof path, "/observables/%s/step", names[0]);
+        if (st == GR_OK)
+            st = rv_read_selected(v->file, path, idx, m, step, err);
+        for (int i = 0; st == GR_OK && i < nn; i++) {
+            vals[i] = malloc((size_t)(m > 0 ? m : 1) * sizeof *vals[i]);
+            snprintf(path, sizeof path, "/observables/%s/value", names[i]);
+            st = vals[i] ? rv_read_selected(v->file, path, idx, m, vals[i], err)
+                         : gr_error_set(err, GR_ERR_NOMEM, "", "out of memory for a series view");
         }
+        for (long j = 0; st == GR_OK && j < m; j++)
+            time[j] = time[idx[j]]; /* idx is increasing: gather in place */
+    }
+    if (st == GR_OK) {
         int ok = 1;
         doc = json_object();
         rv_set(doc, "time", rv_array(time, m), &ok);
