@@ -79,6 +79,13 @@ static void view_error(const GrdRequest *rq, GrdResponse *rs, const GrError *err
 
 static void not_ready(const GrdRequest *rq, GrdResponse *rs, const GrdJob *job)
 {
+    if (strcmp(job->process, "silo-sweep") == 0 && !job->parent[0]) {
+        grd_problem(rs, rq, 404, "result-not-ready", "Result not ready", NULL,
+                    "job %s is a sweep: its results are those of its children "
+                    "(granary.children in its status)",
+                    job->id);
+        return;
+    }
     grd_problem(rs, rq, 404, "result-not-ready", "Result not ready", NULL,
                 "job %s is %s and has no result %s", job->id, job->status,
                 strcmp(job->status, "failed") == 0 ? "(it failed)" : "yet");
