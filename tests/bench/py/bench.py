@@ -80,6 +80,8 @@ def liggghts_silo(args):
         res["prepare"] = liggghts.run("silo_prepare.in", 2, {"out": d, "px": 2, "py": 1, "pz": 1},
                                       d, "prepare")
         res["prepare"].update(liggghts.loop_times(os.path.join(d, "prepare.log"), 0))
+    if "prepare" not in res and os.path.exists(os.path.join(d, "prepare.log")):
+        res["prepare"] = liggghts.loop_times(os.path.join(d, "prepare.log"), 0)
     res["settled"] = liggghts.read_settled(os.path.join(d, "settled.txt"))
     n0 = int(res["settled"]["grains"])
     # timing runs from the same settled state: 1 rank, then 2 ranks in each decomposition
@@ -201,12 +203,12 @@ def contact_cases(args, cli):
         v.update(contacts.liggghts_vars(case, grains))
         liggghts.run(inp, 1, v, d, "contact_" + case)
         lig = liggghts.read_traj(os.path.join(d, "liggghts_%s.dump" % case))
-        r = {"theory": contacts.theory(case, grains), "liggghts": contacts.outcome(lig, case)}
+        r = {"theory": contacts.theory(case, grains), "liggghts": contacts.outcome(lig, case, grains)}
         if cli:
             h5 = os.path.join(d, "granary_%s.h5" % case)
             granary.run(cli, sp, h5, d, "contact_" + case, 1)
             gra = granary.trajectory(h5)
-            r["granary"] = contacts.outcome(gra, case)
+            r["granary"] = contacts.outcome(gra, case, grains)
             r["difference"] = contacts.compare(lig, gra, contacts.impact_speed(grains))
         res[case] = r
     save(args.out, "contacts", res)

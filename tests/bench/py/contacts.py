@@ -24,12 +24,13 @@ def liggghts_vars(case, grains):
     return {}
 
 
-def outcome(traj, case):
+def outcome(traj, case, grains):
     """Restitution and spin of grain 1 (row 0) after the impact: normal and
     tangential velocity ratios and R w / |v_n,in| (the last frame; contacts
-    last ~10 steps of the 200-400 run)."""
+    last ~10 steps of the 200-400 run). The incoming velocity is the scene's
+    (Granary's first frame is after step 1, LIGGGHTS' before it)."""
     a = traj[min(traj)]
-    v0, v1 = a[0, 4:7], a[-1, 4:7]
+    v0, v1 = np.array(grains["velocities"][0], float), a[-1, 4:7]
     w1 = a[-1, 7:10]
     if case == "pair":
         return {"e_n": abs(v1[0] / v0[0])}

@@ -18,7 +18,7 @@ def find_cli(root):
     if env:
         return env if os.access(env, os.X_OK) else None
     for sub in ("build-bench", "build"):
-        p = os.path.join(root, sub, "api", "cli", "granary")
+        p = os.path.join(root, sub, "api", "granary")
         if os.access(p, os.X_OK):
             return p
     return None
