@@ -296,7 +296,15 @@ async function main() {
     await shot(page, '05-run-narrow');
     await page.setViewportSize({ width: 1280, height: 900 });
 
-    // 7. The compare page plots the job.
+    // 7. The job list shows the finished job with its status and progress.
+    await page.goto(`${d.base}/#/jobs`);
+    const row = page.locator(`#job-table tr[data-job="${jobId}"]`);
+    await row.waitFor({ timeout: 15000 });
+    check(await row.getAttribute('data-status') === 'successful' &&
+      (await row.locator('.progress').textContent()).includes('100'), 'the job list shows the job successful at 100 %');
+    await shot(page, '05b-jobs');
+
+    // 8. The compare page plots the job.
     await page.goto(`${d.base}/#/compare?jobs=${jobId}`);
     await page.waitForSelector('#panel-cmp-profile-0[data-ready="1"]', { timeout: 60000 });
     const flowPts = await page.evaluate(() => window.__granaryCharts['cmp-flow'].getOption().series[0].data.length);
@@ -305,7 +313,7 @@ async function main() {
       `compare page plots the flow (${flowPts} points)`);
     await shot(page, '06-compare');
 
-    // 8. A sweep from the form; its compare page: one curve per child, and
+    // 9. A sweep from the form; its compare page: one curve per child, and
     // h' against W on a log axis equal to the children's summaries.
     if (sweep) {
     await page.goto(`${d.base}/#/submit`);
