@@ -5,7 +5,7 @@
 import { get, listJobs, result } from './api.js';
 import { el, clear, num } from './util.js';
 import { chartPanel, lineOption } from './charts.js';
-import { explain, jobLabel, overweightOf, badge } from './jobs-common.js';
+import { explain, jobLabel, overweightOf, badge, isRunning } from './jobs-common.js';
 import { defaultBlockSize, zViews, gridZ0, gridTop, series, pairs, seriesCsv } from './views.js';
 
 const PROFILE_KINDS = [
@@ -33,7 +33,7 @@ export function mount(view, params) {
   const blockInput = el('input', { id: 'cmp-block', type: 'number', min: '0', step: '1', value: '0',
     style: 'width:6em', onchange: () => drawProfiles() });
   const sizeInput = el('input', { id: 'cmp-size', type: 'number', min: '1', step: '1', style: 'width:8em',
-    onchange: () => drawProfiles() });
+    onchange: () => { sizeInput.dataset.auto = '0'; drawProfiles(); } });
   const profilesGrid = el('div', { class: 'grid four' });
   let profilePanels = [];
   const profilesBox = el('section', { class: 'panel' },
@@ -99,7 +99,12 @@ export function mount(view, params) {
     const missing = runs.filter((r) => !r.summary);
     info.textContent = `${runs.length} run(s)` + (missing.length ? ` · no results yet: ${missing.map((r) => r.label).join(', ')}` : '');
     const ok = runs.filter((r) => r.summary);
-    if (!sizeInput.value && ok.length) sizeInput.value = String(defaultBlockSize(ok[0].summary.packing.grains));
+    // The default block size waits for a known packing (unless the user chose one).
+    if ((!sizeInput.value || sizeInput.dataset.auto === '1') && ok.length) {
+      const n0 = ok[0].summary.packing && ok[0].summary.packing.grains;
+      sizeInput.value = String(defaultBlockSize(n0));
+      sizeInput.dataset.auto = Number.isFinite(n0) ? '0' : '1';
+    }
     await Promise.all([drawFlow(ok), drawPressure(ok), drawOnset(ok), drawProfiles()]);
   }
 
@@ -164,11 +169,21 @@ export function mount(view, params) {
     }));
   }
 
+  // While any of the runs goes on, the page reloads their results.
+  let timer = null;
+  async function loop() {
+    try {
+      await load();
+    } catch (e) {
+      info.textContent = explain(e);
+    }
+    if (!stopped && runs.some((r) => isRunning(r.job))) timer = setTimeout(loop, 10000);
+  }
   renderPicker();
-  load().catch((e) => { info.textContent = explain(e); });
+  loop();
   return () => {
     stopped = true;
+    clearTimeout(timer);
     [flow, pressure, onset, ...profilePanels].forEach((p) => p.dispose());
-    void stopped;
   };
 }

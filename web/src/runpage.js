@@ -3,7 +3,7 @@
 // grains remaining with the z_view lines (Fig. 2) and the profiles v_z(r),
 // v*_z(r) and v_r(r) at the four z_view for several blocks (Figs. 3-5).
 // While the job runs everything refreshes from what the daemon has written.
-import { poll, result, del, resultPath } from './api.js';
+import { poll, result, del, resultPath, getToken } from './api.js';
 import { el, clear, num, when, duration } from './util.js';
 import { chartPanel, lineOption, heatmapOption, fieldRange } from './charts.js';
 import { badge, progressBar, stageText, etaText, explain, isRunning, overweightOf } from './jobs-common.js';
@@ -113,7 +113,7 @@ export function mount(view, { id }) {
       pollStatus();
     } }, 'Dismiss') : null;
     const file = job.status === 'successful'
-      ? el('a', { href: resultPath(id, 'file'), download: `${id}.h5` }, 'Download HDF5') : null;
+      ? el('a', { href: resultPath(id, 'file'), download: `${id}.h5`, onclick: downloadFile }, 'Download HDF5') : null;
     clear(statusBox).append(
       el('header', {}, el('h3', {}, 'Status'), badge(job.status), el('span', { class: 'spacer' }),
         file, el('a', { href: `#/compare?jobs=${encodeURIComponent(id)}` }, 'Compare…'), dismiss),
@@ -133,6 +133,25 @@ export function mount(view, { id }) {
         el('dt', {}, 'Created / started / finished'),
         el('dd', {}, `${when(job.created)} / ${when(job.started)} / ${when(job.finished)}`)));
     renderChildren(g.children);
+  }
+
+  // A plain link cannot send the bearer token: with one set, fetch the file
+  // with it and hand the browser the bytes.
+  async function downloadFile(ev) {
+    if (!getToken()) return;
+    ev.preventDefault();
+    try {
+      const res = await fetch(resultPath(id, 'file'), { headers: { Authorization: `Bearer ${getToken()}` } });
+      if (!res.ok) throw new Error(`HTTP ${res.status}`);
+      const url = URL.createObjectURL(await res.blob());
+      const a = el('a', { href: url, download: `${id}.h5` });
+      document.body.append(a);
+      a.click();
+      a.remove();
+      setTimeout(() => URL.revokeObjectURL(url), 5000);
+    } catch (e) {
+      alert(`download failed: ${e.message}`);
+    }
   }
 
   function renderChildren(children) {
