@@ -7,6 +7,8 @@ import time
 
 import numpy as np
 
+from liggghts import cpu_seconds
+
 PSTEPS_RE = re.compile(r"particle-steps/s\s+([0-9.eE+-]+)")
 WALL_RE = re.compile(r"wall time\s+([0-9.eE+-]+) s")
 RSS_RE = re.compile(r"Maximum resident set size \(kbytes\): (\d+)")
@@ -46,8 +48,11 @@ def run(cli, scene, result, out_dir, tag, threads, extra=()):
     out["particle_steps_per_s"] = float(m.group(1)) if m else float("nan")
     m = WALL_RE.search(text)
     out["cli_wall_s"] = float(m.group(1)) if m else float("nan")
-    m = RSS_RE.search(open(timing).read())
+    text = open(timing).read()
+    m = RSS_RE.search(text)
     out["peak_rss_kb"] = int(m.group(1)) if m else None
+    out["cpu_s"] = cpu_seconds(text)
+    out["load_after"] = os.getloadavg()[0]
     return out
 
 

@@ -39,12 +39,22 @@ def run(input_name, ranks, variables, out_dir, tag):
     wall = time.monotonic() - t0
     if rc != 0:
         raise RuntimeError("liggghts %s (%s) failed with %d: see %s" % (input_name, tag, rc, out_dir))
-    rss = None
     with open(timing) as f:
-        m = RSS_RE.search(f.read())
-        if m:
-            rss = int(m.group(1))
-    return {"wall_s": wall, "peak_rss_kb": rss, "load_before": load0, "ranks": ranks}
+        text = f.read()
+    m = RSS_RE.search(text)
+    return {"wall_s": wall, "peak_rss_kb": int(m.group(1)) if m else None, "cpu_s": cpu_seconds(text),
+            "load_before": load0, "load_after": os.getloadavg()[0], "ranks": ranks}
+
+
+def cpu_seconds(time_v_text):
+    """User + system CPU seconds from /usr/bin/time -v (all processes): on a shared,
+    overloaded machine a steadier measure of the work than the wall time."""
+    total = 0.0
+    for key in ("User time (seconds):", "System time (seconds):"):
+        i = time_v_text.find(key)
+        if i >= 0:
+            total += float(time_v_text[i + len(key):].split()[0])
+    return total
 
 
 def loop_times(log_path, atoms_before):

@@ -121,8 +121,9 @@ def write(out, path):
         f(ratio(ps(g2), ps(l2)), "%.2f")))
     w.append("| wall s per simulated s | %s | %s | %s | %s | | |" % (
         f(wall_per_sim(l1)), f(wall_per_sim(l2)), f(wall_per_sim(g1)), f(wall_per_sim(g2))))
+    w.append("")
     if l2:
-        w.append("\nLIGGGHTS 2-rank layout: `processors %s` (best of the layouts below).\n" % l2["layout"])
+        w.append("LIGGGHTS 2-rank layout: `processors %s` (best of the layouts below).\n" % l2["layout"])
     w.append("| LIGGGHTS layout | ranks | steps | loop s | particle-steps/s | load before |")
     w.append("|---|---|---|---|---|---|")
     for tag, r in sorted(lt.items()):
