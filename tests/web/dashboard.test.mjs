@@ -60,13 +60,13 @@ async function shot(page, name) {
   console.log(`  screenshot ${path}`);
 }
 
-async function startDaemon() {
+async function startDaemon(extra = []) {
   if (!existsSync(granaryd)) throw new Error(`no granaryd at ${granaryd} (build it, or pass --granaryd)`);
   const dir = mkdtempSync(join(tmpdir(), 'granary-web-'));
   const portFile = join(dir, 'port');
   const child = spawn(granaryd, ['--listen', '127.0.0.1:0', '--port-file', portFile,
     '--data-dir', join(dir, 'var'), '--web-dir', join(root, 'web', 'dist'), '--jobs', '1',
-    '--threads', '1'], { stdio: ['ignore', 'inherit', 'inherit'] });
+    '--threads', '1', ...extra], { stdio: ['ignore', 'inherit', 'inherit'] });
   const exited = new Promise((r) => child.on('exit', (code, signal) => r({ code, signal })));
   for (let i = 0; i < 100; i++) {
     if (existsSync(portFile)) {
@@ -357,6 +357,24 @@ async function main() {
       console.log('  skip sweep (run with --sweep)');
     }
     check(consoleErrors.length === 0, `no errors in the page console${consoleErrors.length ? `: ${consoleErrors.slice(0, 3).join(' | ')}` : ''}`);
+
+    // 10. A daemon with a bearer token: the dashboard says so, and works once
+    // the token is set (kept in the browser's local storage).
+    const t = await startDaemon(['--token', 'web-test-token']);
+    try {
+      await page.goto(`${t.base}/#/jobs`);
+      await page.waitForFunction(() => /token/i.test(document.querySelector('main').textContent), null, { timeout: 15000 });
+      check(true, 'a daemon with a token: the job list asks for it');
+      await page.evaluate(() => localStorage.setItem('granary.token', 'web-test-token'));
+      await page.reload();
+      await page.waitForFunction(() => /0 job\(s\)/.test(document.querySelector('main').textContent), null, { timeout: 15000 });
+      check(true, 'with the token set the job list loads');
+      await page.evaluate(() => localStorage.removeItem('granary.token'));
+    } finally {
+      t.child.kill('SIGTERM');
+      await Promise.race([t.exited, sleep(20000)]);
+      if (!keep) rmSync(t.dir, { recursive: true, force: true });
+    }
   } catch (e) {
     failures++;
     console.log(`  FAIL ${e.stack || e}`);
