@@ -17,6 +17,11 @@ typedef struct GrdSlot {
     GrdProgress live;
     long live_version; /* bumped by each progress callback */
     int dismiss;
+    /* Held by the worker around every call into its result writer, and by an
+     * HTTP handler around reading the job's live result file: HDF5 shares one
+     * open file between the writer and the views of this process, so a view
+     * could otherwise see a dataset grow between sizing a buffer and reading. */
+    pthread_mutex_t io;
 } GrdSlot;
 
 enum { GRD_HTTP_CLASSES = 6 }; /* index 1..5 = 1xx..5xx */
@@ -45,6 +50,10 @@ void grd_queue_stop(GrdApp *app);
 int grd_queue_live(GrdApp *app, const char *id, GrdProgress *live, long *version);
 /* Dismisses a job wherever it is. 1 done (now dismissed), 0 unknown job, -1 error. */
 int grd_queue_dismiss(GrdApp *app, const char *id);
+/* The io lock of the slot running job id, taken (NULL when the job does not run
+ * here: then no writer touches its file). Release with grd_queue_unlock_io. */
+GrdSlot *grd_queue_lock_io(GrdApp *app, const char *id);
+void grd_queue_unlock_io(GrdSlot *slot);
 /* Sum of particle steps per second over the running jobs. */
 double grd_queue_particle_rate(GrdApp *app);
 

@@ -30,7 +30,7 @@ static const char usage[] =
     "  --max-disk-mb MB     estimated result size per job (default 20000)\n"
     "  --checkpoint-s S     wall seconds between checkpoints (default 300)\n"
     "  --progress-s S       wall seconds between progress writes to the db (default 2)\n"
-    "  --http-threads N     HTTP worker threads (default 4)\n"
+    "  --http-threads N     HTTP worker threads (default 16)\n"
     "  --per-ip N           connections per client address (default 64)\n";
 
 static int set_listen(GrdConfig *c, const char *v, char *msg, size_t msglen)
@@ -150,7 +150,7 @@ int grd_config_load(GrdConfig *c, int argc, char **argv, char *msg, size_t msgle
     c->max_disk_mb = 20000;
     c->checkpoint_s = 300;
     c->progress_db_s = 2;
-    c->http_threads = 4;
+    c->http_threads = 16;
     c->per_ip_limit = 64;
     c->connection_timeout_s = 60;
 

@@ -47,8 +47,9 @@ static int is_dir(const char *p)
 static void resolve_web_dir(GrdConfig *c, int from_user)
 {
     char dist[sizeof c->web_dir + 8];
-    if (!from_user && GRD_SOURCE_WEB_DIR[0] && is_dir(GRD_SOURCE_WEB_DIR)) {
-        snprintf(c->web_dir, sizeof c->web_dir, "%s", GRD_SOURCE_WEB_DIR);
+    static const char source_web[] = GRD_SOURCE_WEB_DIR;
+    if (!from_user && source_web[0] != '\0' && is_dir(source_web)) {
+        snprintf(c->web_dir, sizeof c->web_dir, "%s", source_web);
     }
     snprintf(dist, sizeof dist, "%s/dist", c->web_dir);
     if (is_dir(dist) && strlen(dist) < sizeof c->web_dir) {

@@ -64,6 +64,7 @@ int grd_queue_start(GrdApp *app)
     pthread_cond_init(&app->qcond, NULL);
     for (int i = 0; i < app->nslots; i++) {
         pthread_mutex_init(&app->slots[i].lock, NULL);
+        pthread_mutex_init(&app->slots[i].io, NULL);
     }
     for (int i = 0; i < app->nslots; i++) {
         WorkerArg *wa = malloc(sizeof *wa);
@@ -105,6 +106,7 @@ void grd_queue_stop(GrdApp *app)
     }
     for (int i = 0; i < app->nslots; i++) {
         pthread_mutex_destroy(&app->slots[i].lock);
+        pthread_mutex_destroy(&app->slots[i].io);
     }
     free(app->workers);
     free(app->slots);
@@ -131,6 +133,39 @@ int grd_queue_live(GrdApp *app, const char *id, GrdProgress *live, long *version
         }
     }
     return 0;
+}
+
+static int slot_runs(GrdSlot *s, const char *id)
+{
+    pthread_mutex_lock(&s->lock);
+    int hit = s->busy && strcmp(s->id, id) == 0;
+    pthread_mutex_unlock(&s->lock);
+    return hit;
+}
+
+GrdSlot *grd_queue_lock_io(GrdApp *app, const char *id)
+{
+    for (int i = 0; i < app->nslots; i++) {
+        GrdSlot *s = &app->slots[i];
+        if (!slot_runs(s, id)) {
+            continue;
+        }
+        pthread_mutex_lock(&s->io);
+        if (slot_runs(s, id)) {
+            return s;
+        }
+        /* It ended meanwhile: its writer is closed, nothing to guard. */
+        pthread_mutex_unlock(&s->io);
+        return NULL;
+    }
+    return NULL;
+}
+
+void grd_queue_unlock_io(GrdSlot *slot)
+{
+    if (slot) {
+        pthread_mutex_unlock(&slot->io);
+    }
 }
 
 double grd_queue_particle_rate(GrdApp *app)

@@ -3,9 +3,11 @@
  *
  * Reading a running job: the worker's writer holds "result.h5.part" open in
  * this same process. The view opens it read-only with file locking off; HDF5
- * then shares the writer's open file (one library, one process, its global lock
- * serialising the calls), so a view sees what the writer has written, and never
- * a torn record. The finished file is served as it is. */
+ * then shares the writer's open file, so a view sees what the writer has
+ * written. HDF5's global lock serialises single calls only: between a view's
+ * "how long is this dataset" and its read, the writer could extend it. So a
+ * view of a running job holds that job's io lock (app.h), which the worker
+ * takes around every writer call. The finished file is served as it is. */
 #include <fcntl.h>
 #include <limits.h>
 #include <microhttpd.h>
@@ -189,17 +191,21 @@ int grd_route_results(const GrdRequest *rq, GrdResponse *rs)
     }
     GrError err;
     gr_error_clear(&err);
+    GrdSlot *io = grd_queue_lock_io(rq->app, job.id);
     GrResultView *v = gr_view_open(path, &err);
     if (!v) {
         /* The writer may be creating the file, or closing and renaming it at the
          * end: look once more a moment later. A running job's file that still
          * cannot be opened is not ready yet. */
+        grd_queue_unlock_io(io);
         struct timespec ts = {0, 100 * 1000 * 1000};
         nanosleep(&ts, NULL);
         gr_error_clear(&err);
+        io = grd_queue_lock_io(rq->app, job.id);
         v = gr_view_open(path, &err);
     }
     if (!v) {
+        grd_queue_unlock_io(io);
         if (strcmp(job.status, "running") == 0 || !grd_file_exists(path)) {
             not_ready(rq, rs, &job);
         } else {
@@ -218,6 +224,7 @@ int grd_route_results(const GrdRequest *rq, GrdResponse *rs)
         doc = gr_view_get(v, (GrViewResource)resource, &qc.q, &err);
     }
     gr_view_close(v);
+    grd_queue_unlock_io(io);
     if (!doc) {
         view_error(rq, rs, &err);
     } else if (qc.csv && sub) {

@@ -84,7 +84,10 @@ static int write_checkpoint(JobRun *r, GrSim *sim)
 {
     GrError err;
     gr_error_clear(&err);
-    if (r->writer && gr_result_flush(r->writer, &err) != GR_OK) {
+    pthread_mutex_lock(&r->slot->io);
+    GrStatus fs = r->writer ? gr_result_flush(r->writer, &err) : GR_OK;
+    pthread_mutex_unlock(&r->slot->io);
+    if (fs != GR_OK) {
         fprintf(stderr, "granaryd: job %s: result flush before checkpoint failed: %s\n", r->job->id,
                 err.message);
         return -1;
@@ -156,8 +159,13 @@ static int on_sync(void *user, GrSim *sim, GrError *err)
 static int on_event(void *user, const GrStageEvent *ev, GrError *err)
 {
     JobRun *r = user;
-    if (r->wobs.on_event && r->wobs.on_event(r->wobs.user, ev, err)) {
-        return 1;
+    if (r->wobs.on_event) {
+        pthread_mutex_lock(&r->slot->io);
+        int stop = r->wobs.on_event(r->wobs.user, ev, err);
+        pthread_mutex_unlock(&r->slot->io);
+        if (stop) {
+            return 1;
+        }
     }
     return must_stop(r);
 }
@@ -165,8 +173,13 @@ static int on_event(void *user, const GrStageEvent *ev, GrError *err)
 static int on_series(void *user, const GrSeriesRecord *rec, GrError *err)
 {
     JobRun *r = user;
-    if (r->wobs.on_series && r->wobs.on_series(r->wobs.user, rec, err)) {
-        return 1;
+    if (r->wobs.on_series) {
+        pthread_mutex_lock(&r->slot->io);
+        int stop = r->wobs.on_series(r->wobs.user, rec, err);
+        pthread_mutex_unlock(&r->slot->io);
+        if (stop) {
+            return 1;
+        }
     }
     return must_stop(r);
 }
@@ -174,8 +187,13 @@ static int on_series(void *user, const GrSeriesRecord *rec, GrError *err)
 static int on_field(void *user, const GrFieldSnapshot *snap, GrError *err)
 {
     JobRun *r = user;
-    if (r->wobs.on_field && r->wobs.on_field(r->wobs.user, snap, err)) {
-        return 1;
+    if (r->wobs.on_field) {
+        pthread_mutex_lock(&r->slot->io);
+        int stop = r->wobs.on_field(r->wobs.user, snap, err);
+        pthread_mutex_unlock(&r->slot->io);
+        if (stop) {
+            return 1;
+        }
     }
     return must_stop(r);
 }
@@ -183,8 +201,13 @@ static int on_field(void *user, const GrFieldSnapshot *snap, GrError *err)
 static int on_particles(void *user, const GrParticleSnapshot *snap, GrError *err)
 {
     JobRun *r = user;
-    if (r->wobs.on_particles && r->wobs.on_particles(r->wobs.user, snap, err)) {
-        return 1;
+    if (r->wobs.on_particles) {
+        pthread_mutex_lock(&r->slot->io);
+        int stop = r->wobs.on_particles(r->wobs.user, snap, err);
+        pthread_mutex_unlock(&r->slot->io);
+        if (stop) {
+            return 1;
+        }
     }
     return must_stop(r);
 }
@@ -319,11 +342,13 @@ static void close_keeping_part(JobRun *r)
     char parked[PATH_MAX + 8];
     GrError err;
     gr_error_clear(&err);
+    pthread_mutex_lock(&r->slot->io);
     gr_result_flush(r->writer, &err);
     snprintf(parked, sizeof parked, "%s.keep", r->part);
     int ok = grd_copy_file(r->part, parked) == 0;
     gr_result_abort(r->writer);
     r->writer = NULL;
+    pthread_mutex_unlock(&r->slot->io);
     if (ok && rename(parked, r->part) != 0) {
         fprintf(stderr, "granaryd: job %s: cannot keep the result file\n", r->job->id);
     }
@@ -343,6 +368,7 @@ static void set_final(JobRun *r, const char *status, const char *message, const 
     pthread_mutex_unlock(&r->slot->lock);
     if (dismissed) {
         if (r->writer) {
+            /* The slot is free now: no reader takes this job's io lock any more. */
             gr_result_abort(r->writer);
             r->writer = NULL;
         }
@@ -484,7 +510,10 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
     } else if (rc == GR_OK && is_parent) {
         set_final(r, "failed", "the run ended before the packing stage", "no packing saved");
     } else if (rc == GR_OK) {
-        if (gr_result_finish(r->writer, &err) == GR_OK) {
+        pthread_mutex_lock(&slot->io);
+        GrStatus fin = gr_result_finish(r->writer, &err);
+        pthread_mutex_unlock(&slot->io);
+        if (fin == GR_OK) {
             r->writer = NULL;
             unlink(r->ckpt);
             unlink(r->result_ckpt);
@@ -497,8 +526,10 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
         char msg[512];
         snprintf(msg, sizeof msg, "the engine stopped: %s", gr_status_name(rc));
         if (r->writer) {
+            pthread_mutex_lock(&slot->io);
             gr_result_abort(r->writer);
             r->writer = NULL;
+            pthread_mutex_unlock(&slot->io);
         }
         unlink(r->ckpt);
         unlink(r->result_ckpt);

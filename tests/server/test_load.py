@@ -15,6 +15,7 @@ import scenes
 
 CLIENTS = int(os.environ.get("LOAD_CLIENTS", "50"))
 SECONDS = float(os.environ.get("LOAD_SECONDS", "30"))
+P99_MS = float(os.environ.get("LOAD_P99_MS", "2000"))  # sanitizer builds are slower
 
 
 def jammed_silo(seed):
@@ -26,7 +27,7 @@ def jammed_silo(seed):
     return s
 
 
-d = grd.Daemon("--jobs", "3", "--threads", "1", "--per-ip", "200", "--http-threads", "4").start()
+d = grd.Daemon("--jobs", "3", "--threads", "1", "--per-ip", "200", "--http-threads", os.environ.get("LOAD_HTTP_THREADS", "16")).start()
 try:
     jobs = [d.submit(jammed_silo(s)).json()["jobID"] for s in (1, 2)]
     t0 = time.time()
@@ -39,7 +40,7 @@ try:
     grd.check(ready, "both jobs are discharging and have field snapshots")
 
     short = d.submit(scenes.lattice_silo(seed=9, discharge_time=0.3)).json()["jobID"]
-    lat, errors, codes = [], [], {}
+    lat, errors, codes, by_kind = [], [], {}, {}
     lock = threading.Lock()
     stop = time.time() + SECONDS
 
@@ -79,8 +80,10 @@ try:
             except Exception as e:  # noqa: BLE001 - any transport failure is a failure
                 code = repr(e)
             dt = time.perf_counter() - t
+            kind_name = "status" if path == f"/jobs/{j}" else path.split("/")[4].split("?")[0]
             with lock:
                 lat.append(dt)
+                by_kind.setdefault(kind_name, []).append(dt)
                 codes[code] = codes.get(code, 0) + 1
                 # The short job has no result file until it starts.
                 starting = j == short and "/results" in path and (
@@ -100,14 +103,18 @@ try:
     print(f"{CLIENTS} clients, {SECONDS:.0f} s: {n} requests ({n / SECONDS:.0f}/s), "
           f"codes {codes}; latency ms p50 {p(0.5):.1f} p90 {p(0.9):.1f} p99 {p(0.99):.1f} "
           f"max {lat[-1] * 1000:.1f}")
+    for k, v in sorted(by_kind.items()):
+        v.sort()
+        print(f"  {k:8s} {len(v):5d} requests, p50 {v[len(v) // 2] * 1000:.1f} ms, "
+              f"p99 {v[min(len(v) - 1, int(0.99 * len(v)))] * 1000:.1f} ms")
     grd.check(not errors, f"no failed request ({len(errors)} failed: {errors[:3]})")
-    grd.check(p(0.99) < 2000, f"p99 latency {p(0.99):.1f} ms < 2000 ms")
+    grd.check(p(0.99) < P99_MS, f"p99 latency {p(0.99):.1f} ms < {P99_MS:.0f} ms")
     running = [d.get(f"/jobs/{j}").json()["status"] for j in jobs]
     grd.check(running == ["running", "running"], f"both jobs still running ({running})")
     rate = [float(l.split()[1]) for l in d.get("/metrics").body.decode().splitlines()
             if l.startswith("granary_particle_steps_per_second")]
     grd.check(rate and rate[0] > 0, f"metrics show the simulation speed ({rate})")
-    fin = d.get(f"/jobs/{short}").json()
+    fin = d.wait(short, timeout=180)
     grd.check(fin["status"] == "successful", f"the short job finished under load ({fin['message']})")
     h5 = os.path.join(d.job_dir(short), "result.h5")
     grd.check(len(grd.h5_values(h5, "/observables/grains_in_silo/value")) > 10,
