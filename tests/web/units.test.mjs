@@ -1,5 +1,9 @@
 // Unit checks of the dashboard's pure helpers (no browser): block size
 // choice, z_view planes, grid bounds, CSV text, W/W_D from a summary, pairs.
+import { readFileSync, readdirSync } from 'node:fs';
+import { dirname, join } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { gunzipSync } from 'node:zlib';
 import { toCsv, num } from '../../web/src/util.js';
 import { defaultBlockSize, zViews, gridZ0, gridTop, pairs, seriesCsv } from '../../web/src/views.js';
 import { overweightOf } from '../../web/src/jobs-common.js';
@@ -37,6 +41,22 @@ check(JSON.stringify(pairs([1, 2, 3], [4, null, 6])) === '[[1,4],[3,6]]', 'pairs
 const csv = seriesCsv({ series: [{ name: 's', data: [[1, 2], [3, 4]] }] }, 'x', 'y');
 check(csv.header.join() === 'series,x,y' && csv.rows.length === 2, 'plotted series as CSV rows');
 check(num(1234.5678) === '1235' && num(null) === '–' && num(1e-5) === '1.000e-5', 'number formatting');
+
+// The served files are the sources as they are (npm run build after an edit).
+const web = join(dirname(fileURLToPath(import.meta.url)), '..', '..', 'web');
+const stale = readdirSync(join(web, 'src')).filter((f) => {
+  const src = readFileSync(join(web, 'src', f));
+  try {
+    return !src.equals(readFileSync(join(web, 'dist', f))) ||
+      !src.equals(gunzipSync(readFileSync(join(web, 'dist', `${f}.gz`))));
+  } catch (e) {
+    return true;
+  }
+});
+check(stale.length === 0, `web/dist matches web/src (run npm run build in web/)${stale.length ? `: stale ${stale.join(', ')}` : ''}`);
+const vendored = readFileSync(join(web, 'dist', 'echarts.min.js'), 'utf8');
+const pinned = JSON.parse(readFileSync(join(web, 'package-lock.json'), 'utf8')).packages['node_modules/echarts'].version;
+check(vendored.includes(`"${pinned}"`) || vendored.includes(`'${pinned}'`), `web/dist/echarts.min.js is the pinned ECharts ${pinned}`);
 
 console.log(`${checks} checks, ${failures} failed`);
 process.exit(failures ? 1 : 0);

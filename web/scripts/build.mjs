@@ -15,6 +15,9 @@ mkdirSync(dist, { recursive: true });
 const files = readdirSync(src).filter((f) => /\.(html|js|css|svg)$/.test(f));
 for (const f of files) copyFileSync(join(src, f), join(dist, f));
 copyFileSync(join(root, 'node_modules/echarts/dist/echarts.min.js'), join(dist, 'echarts.min.js'));
+// ECharts is Apache-2.0: its licence and notice travel with the copy.
+copyFileSync(join(root, 'node_modules/echarts/LICENSE'), join(dist, 'echarts.LICENSE.txt'));
+copyFileSync(join(root, 'node_modules/echarts/NOTICE'), join(dist, 'echarts.NOTICE.txt'));
 const version = JSON.parse(readFileSync(join(root, 'node_modules/echarts/package.json'), 'utf8')).version;
 for (const f of [...files, 'echarts.min.js']) {
   // mtime-free gzip (no name, fixed level) so a rebuild gives the same bytes
