@@ -28,7 +28,7 @@ SCENES = os.path.join(BENCH, "scenes")
 N_GRAINS, RS, D_ORIFICE, D, RHO, DT = 14000, 0.01, 0.01, 0.001, 2500.0, 5e-6
 Z_VIEWS = {"D/2": D_ORIFICE / 2, "Ds/2": RS}
 BLOCK = (0.3, 0.7)  # the profiles' block: grains in the silo between these fractions of N
-TIMING_STEPS = 4000
+TIMING_STEPS = 2000
 
 
 def save(out, part, data):
@@ -101,7 +101,16 @@ def liggghts_silo(args):
         save(args.out, "liggghts_silo", res)
     best2 = max((v for v in timing.values() if v["ranks"] == 2), key=lambda v: v["particle_steps_per_s"])
     res["best_layout_2"] = best2["layout"]
+    save(args.out, "liggghts_silo", res)
+    if args.skip_full:
+        return res
     # the full discharge, once, with the best 2-rank layout
+    log = os.path.join(d, "discharge_full.log")
+    finished = os.path.exists(log) and "discharge full: steps" in open(log, errors="replace").read()
+    if finished and "full" not in res and "full" not in args.redo:
+        # a discharge that ran to its end outside this driver (or before a crash of it)
+        res["full"] = liggghts.loop_times(log, n0)
+        res["full"]["ranks"] = 2
     if "full" not in res or "full" in args.redo:
         px, py, pz = best2["layout"].split()
         shutil.rmtree(os.path.join(d, "dump_full"), ignore_errors=True)
@@ -144,30 +153,33 @@ def granary_silo(args, cli):
     res = load(args.out, "granary_silo") or {}
     scene = os.path.join(SCENES, "silo-bench.json")
     packing = os.path.join(d, "settled.state.h5")
-    if not os.path.exists(packing) or "prepare" in args.redo:
-        res["prepare"] = granary.run(cli, scene, os.path.join(d, "prepare.h5"), d, "prepare", 2,
-                                     ["--save-packing", packing])
-    # timing runs: the same packing, a discharge cut to TIMING_STEPS
-    with open(scene) as f:
-        short = json.load(f)
-    short["silo"]["discharge_max_time"] = TIMING_STEPS * DT
-    short_path = os.path.join(d, "silo-bench-timing.json")
-    with open(short_path, "w") as f:
-        json.dump(short, f)
+    # timing runs: LIGGGHTS' settled packing (the very grains its timing runs start
+    # from, at rest) in the open silo for TIMING_STEPS, so both codes time the same
+    # work; Granary's own packing serves the flow and the profiles below.
+    pos, vel = settled_state(args)
+    timing_scene = os.path.join(d, "silo-bench-timing.json")
+    packings.write_scene(timing_scene, pos, TIMING_STEPS, DT, vel)
     timing = res.get("timing", {})
     for threads in (1, 2):
         tag = "t%d" % threads
         if tag in timing and "timing" not in args.redo:
             continue
-        r = granary.run(cli, short_path, os.path.join(d, "%s.h5" % tag), d, tag, threads,
-                        ["--packing", packing])
+        r = granary.run(cli, timing_scene, os.path.join(d, "%s.h5" % tag), d, tag, threads)
+        r["steps"] = TIMING_STEPS
         timing[tag] = r
-    res["timing"] = timing
-    save(args.out, "granary_silo", res)
-    if "full" not in res or "full" in args.redo:
-        res["full"] = granary.run(cli, scene, os.path.join(d, "full.h5"), d, "full", 2,
-                                  ["--packing", packing])
+        res["timing"] = timing
+        save(args.out, "granary_silo", res)
+    if args.skip_full:
+        return res
+    if not os.path.exists(packing) or "prepare" in args.redo:
+        res["prepare"] = granary.run(cli, scene, os.path.join(d, "prepare.h5"), d, "prepare", 2,
+                                     ["--save-packing", packing])
+        save(args.out, "granary_silo", res)
     full_h5 = os.path.join(d, "full.h5")
+    if "full" not in res and os.path.exists(full_h5) and "full" not in args.redo:
+        res["full"] = {}  # finished outside this driver: flow and profiles only
+    if "full" not in res or "full" in args.redo:
+        res["full"] = granary.run(cli, scene, full_h5, d, "full", 2, ["--packing", packing])
     res["full"].update(granary_flow(full_h5))
     save(args.out, "granary_silo", res)
     return res
@@ -220,13 +232,16 @@ def contact_cases(args, cli):
 SIZES = [(5000, 4000), (20000, 2000), (80000, 1000), (300000, 500)]
 
 
-def settled_positions(args):
+def settled_state(args):
+    """Positions and velocities of LIGGGHTS' settled packing, sorted by height."""
     d = os.path.join(args.out, "liggghts", "silo")
     for p in (os.path.join(d, "settled.dump"),) + tuple(liggghts.dumps(os.path.join(d, "dump_full"))[:1]):
         if os.path.exists(p):
             _, c = liggghts.read_dump(p)
             pos = np.stack([c["x"], c["y"], c["z"]], axis=1)
-            return pos[np.argsort(pos[:, 2])]
+            vel = np.stack([c["vx"], c["vy"], c["vz"]], axis=1)
+            order = np.argsort(pos[:, 2], kind="stable")
+            return pos[order], vel[order]
     raise RuntimeError("no settled LIGGGHTS packing yet: run the liggghts silo part first")
 
 
@@ -235,7 +250,7 @@ def sizes(args, cli):
     os.makedirs(d, exist_ok=True)
     import subprocess
     subprocess.check_call([sys.executable, os.path.join(BENCH, "liggghts", "make_meshes.py"), d])
-    base = settled_positions(args)
+    base, _ = settled_state(args)
     res = load(args.out, "sizes") or {}
     best = (load(args.out, "liggghts_silo") or {}).get("best_layout_2", "2 1 1").split()
     for n, steps in SIZES:
@@ -280,6 +295,8 @@ def main():
     ap.add_argument("--redo", nargs="*", default=[],
                     help="re-measure: prepare timing full sizes (the named steps)")
     ap.add_argument("--max-size", type=int, default=300000, help="largest packing of the size runs")
+    ap.add_argument("--skip-full", action="store_true",
+                    help="timing runs only: no full discharges (they take the longest)")
     args = ap.parse_args()
     parts = set(args.parts)
     if "all" in parts:

@@ -33,16 +33,18 @@ def write_data(path, pos):
     return zhi
 
 
-def write_scene(path, pos, nsteps, dt=5e-6):
-    """Granary twin: the silo's material, cylinder and open base, the grains at
-    rest, one `run` stage of nsteps dt, no snapshots."""
-    zhi = float(np.max(pos[:, 2])) + 2 * D
+def write_scene(path, pos, nsteps, dt=5e-6, velocities=None):
+    """Granary twin: the silo's material, cylinder and open base, the grains
+    (at rest unless velocities are given), one `run` stage of nsteps dt, no
+    snapshots."""
+    zhi = float(np.max(pos[:, 2])) + 10 * D
     scene = {
         "name": "size-%d" % len(pos),
         "materials": {"grain": {"youngs_modulus": 7e7, "poisson_ratio": 0.25, "density": RHO}},
         "contacts": [{"between": ["grain", "grain"], "restitution": 0.95, "friction": 0.5}],
         "grains": {"list": {"material": "grain", "diameter": D,
                             "positions": [[float(x) for x in p] for p in pos]}},
+        # the silo wall reaches 10 d above the packing, as the shorthand's does
         "walls": [
             {"name": "wall", "type": "cylinder", "material": "grain", "center": [0, 0], "radius": RS,
              "z_min": 0.0, "z_max": zhi},
@@ -50,8 +52,10 @@ def write_scene(path, pos, nsteps, dt=5e-6):
              "orifice_diameter": D_ORIFICE},
         ],
         "stages": [{"name": "run", "type": "run", "time": nsteps * dt}],
-        "outputs": {"series_interval": 0.01, "fields": {"every": 0}},
+        "outputs": {"series_interval": 1e-3, "fields": {"every": 0}},
         "numerics": {"dt": dt},
     }
+    if velocities is not None:
+        scene["grains"]["list"]["velocities"] = [[float(x) for x in v] for v in velocities]
     with open(path, "w") as f:
         json.dump(scene, f, separators=(",", ":"))
