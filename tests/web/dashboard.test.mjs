@@ -311,6 +311,19 @@ async function main() {
     const flowDoc = await api(d.base, `/jobs/${jobId}/results/flow`);
     check(flowPts > 0 && flowPts === flowDoc.rate.filter((x) => x !== null).length,
       `compare page plots the flow (${flowPts} points)`);
+    // Its field map of block 0 is the API's field; two blocks give two columns of profiles.
+    await page.waitForSelector('#panel-cmp-field-0[data-ready="1"]', { timeout: 60000 });
+    const cf = await page.evaluate(() => ({ ...document.getElementById('panel-cmp-field-0').dataset,
+      data: window.__granaryCharts['cmp-field-0'].getOption().series[0].data }));
+    const cfDoc = await api(d.base, `/jobs/${jobId}/results/field?name=${cf.field}&block=${cf.block}&size=${cf.size}`);
+    const cfCmp = compareHeatmap(cf.data, cfDoc);
+    check(cfCmp.points === cfCmp.filled && cfCmp.worst <= 1e-12,
+      `compare page field map equals the API's (${cfCmp.points} bins, max diff ${cfCmp.worst})`);
+    await page.fill('#cmp-block', '0, 1');
+    await page.dispatchEvent('#cmp-block', 'change');
+    await page.waitForSelector('#panel-cmp-profile-1-1[data-ready="1"]', { timeout: 60000 });
+    check(await page.locator('#panel-cmp-profile-1-1').getAttribute('data-block') === '1',
+      'two blocks: a second column of profiles (block #1)');
     await shot(page, '06-compare');
 
     // 9. A sweep from the form; its compare page: one curve per child, and

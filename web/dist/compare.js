@@ -4,9 +4,9 @@
 // profiles of one block at the four z_view planes, one curve per run (Fig. 3).
 import { get, listJobs, result } from './api.js';
 import { el, clear, num } from './util.js';
-import { chartPanel, lineOption } from './charts.js';
+import { chartPanel, lineOption, heatmapOption, fieldRange } from './charts.js';
 import { explain, jobLabel, overweightOf, badge, isRunning } from './jobs-common.js';
-import { defaultBlockSize, zViews, gridZ0, gridTop, series, pairs, seriesCsv } from './views.js';
+import { FIELD_NAMES, defaultBlockSize, zViews, gridZ0, gridTop, series, pairs, seriesCsv } from './views.js';
 
 const PROFILE_KINDS = [
   ['vzs', 'v*_z(r) = v_z/v_z(0,0)', 'v*_z', 'vz', true],
@@ -30,21 +30,31 @@ export function mount(view, params) {
     note: 'Fig. 1b inset: runs with a piston whose flow rose (log axis in W).' });
   const kindSel = el('select', { id: 'cmp-kind', onchange: () => drawProfiles() },
     ...PROFILE_KINDS.map(([v, t]) => el('option', { value: v }, t)));
-  const blockInput = el('input', { id: 'cmp-block', type: 'number', min: '0', step: '1', value: '0',
-    style: 'width:6em', onchange: () => drawProfiles() });
+  const blockInput = el('input', { id: 'cmp-block', type: 'text', value: '0', inputmode: 'numeric',
+    style: 'width:8em', title: 'one block or several, comma-separated (up to 4)',
+    onchange: () => { drawProfiles(); drawFields(); } });
   const sizeInput = el('input', { id: 'cmp-size', type: 'number', min: '1', step: '1', style: 'width:8em',
-    onchange: () => { sizeInput.dataset.auto = '0'; drawProfiles(); } });
+    onchange: () => { sizeInput.dataset.auto = '0'; drawProfiles(); drawFields(); } });
+  const fieldSel = el('select', { id: 'cmp-field', onchange: () => drawFields() },
+    ...FIELD_NAMES.map(([v, t]) => el('option', { value: v }, t)));
+  const fieldsGrid = el('div', { class: 'grid four', id: 'cmp-fields' });
+  let fieldPanels = [];
+  const fieldsBox = el('section', { class: 'panel' },
+    el('header', {}, el('h3', {}, 'Fields of the first chosen block, run by run')),
+    el('p', { class: 'note' }, 'Fig. 2: the half silo of each run for the same block of grains remaining, on one colour scale; red lines: the z_view planes.'),
+    el('div', { class: 'controls' }, el('label', {}, 'Field', fieldSel)),
+    fieldsGrid);
   const profilesGrid = el('div', { class: 'grid four' });
   let profilePanels = [];
   const profilesBox = el('section', { class: 'panel' },
-    el('header', {}, el('h3', {}, 'Profiles of one block at the z_view planes')),
-    el('p', { class: 'note' }, 'Fig. 3: the same block (the same number of grains remaining) of every run.'),
+    el('header', {}, el('h3', {}, 'Profiles at the z_view planes, run by run')),
+    el('p', { class: 'note' }, 'Fig. 3: one row per z_view, one column per block (the same number of grains remaining in every run), one curve per run.'),
     el('div', { class: 'controls' }, el('label', {}, 'Quantity', kindSel),
-      el('label', {}, 'Block', blockInput), el('label', {}, 'Block size (grains)', sizeInput)),
+      el('label', {}, 'Blocks', blockInput), el('label', {}, 'Block size (grains)', sizeInput)),
     profilesGrid);
 
   view.append(el('h2', {}, 'Compare runs'), picker, info,
-    el('div', { class: 'grid' }, flow.panel, pressure.panel, onset.panel), profilesBox);
+    el('div', { class: 'grid' }, flow.panel, pressure.panel, onset.panel), profilesBox, fieldsBox);
 
   let runs = []; // {job, summary, label}
 
@@ -105,7 +115,7 @@ export function mount(view, params) {
       sizeInput.value = String(defaultBlockSize(n0));
       sizeInput.dataset.auto = Number.isFinite(n0) ? '0' : '1';
     }
-    await Promise.all([drawFlow(ok), drawPressure(ok), drawOnset(ok), drawProfiles()]);
+    await Promise.all([drawFlow(ok), drawPressure(ok), drawOnset(ok), drawProfiles(), drawFields()]);
   }
 
   function weightOf(job, summary) {
@@ -133,25 +143,41 @@ export function mount(view, params) {
     if (!data.length) onset.setStatus('no forced run with a rising flow among these');
   }
 
+  function chosenBlocks() {
+    const list = String(blockInput.value).split(/[\s,;]+/).filter(Boolean).map(Number)
+      .filter((k) => Number.isInteger(k) && k >= 0);
+    const uniq = [...new Set(list)].slice(0, 4);
+    return uniq.length ? uniq : [0];
+  }
+  function blockSize() {
+    return Math.max(1, Math.round(Number(sizeInput.value) || 10000));
+  }
+
   async function drawProfiles() {
     const ok = runs.filter((r) => r.summary);
     if (!ok.length) return;
     const [kind, title, yName, name, scaled] = PROFILE_KINDS.find((k) => k[0] === kindSel.value);
     const views = zViews(ok[0].summary);
-    const size = Math.max(1, Math.round(Number(sizeInput.value) || 10000));
-    const block = Math.max(0, Math.round(Number(blockInput.value) || 0));
-    if (profilePanels.length !== views.length) {
-      profilePanels.forEach((p) => p.dispose());
-      clear(profilesGrid);
-      profilePanels = views.map((v, i) => {
-        const p = chartPanel(`cmp-profile-${i}`, v.label, { height: 280,
-          csv: () => seriesCsv(p.chart && p.chart.getOption(), 'r (m)', p.panel.dataset.y || 'value') });
-        profilesGrid.append(p.panel);
-        return p;
-      });
-    }
-    await Promise.all(views.map(async (v, i) => {
-      const panel = profilePanels[i];
+    const size = blockSize();
+    const blocks = chosenBlocks();
+    // Row-major: z_view i, block k -> panel i * nblocks + k; the first block's
+    // panels keep the ids cmp-profile-<i>.
+    profilePanels.forEach((p) => p.dispose());
+    clear(profilesGrid);
+    profilesGrid.style.gridTemplateColumns = blocks.length > 1 && window.innerWidth > 900
+      ? `repeat(${blocks.length}, minmax(0, 1fr))` : '';
+    profilePanels = [];
+    views.forEach((v, i) => blocks.forEach((block, k) => {
+      const p = chartPanel(`cmp-profile-${i}${k ? `-${k}` : ''}`, `${v.label} · block #${block}`, { height: 280,
+        csv: () => seriesCsv(p.chart && p.chart.getOption(), 'r (m)', p.panel.dataset.y || 'value') });
+      p.view = v;
+      p.block = block;
+      profilesGrid.append(p.panel);
+      profilePanels.push(p);
+    }));
+    await Promise.all(profilePanels.map(async (panel) => {
+      const v = panel.view;
+      const block = panel.block;
       const missing = [];
       const inGrid = ok.filter((r) => gridZ0(r.summary) + v.h < gridTop(r.summary));
       if (!inGrid.length) {
@@ -162,11 +188,46 @@ export function mount(view, params) {
       const docs = await Promise.all(ok.map((r) => (gridZ0(r.summary) + v.h >= gridTop(r.summary) ? null : result(r.job.jobID, 'profile', {
         name, z: gridZ0(r.summary) + v.h, block, size, scaled: scaled ? 'true' : undefined,
       }).catch((e) => { missing.push(`${r.label}: ${explain(e)}`); return null; }))));
+      if (stopped) return;
       panel.set(lineOption({ xName: 'r (m)', yName,
         series: ok.map((r, j) => ({ name: r.label, data: docs[j] ? pairs(docs[j].r, docs[j].values) : [] })) }));
       Object.assign(panel.panel.dataset, { kind, y: yName, block: String(block), size: String(size), ready: '1' });
-      panel.setStatus(missing.length ? `missing: ${missing.join('; ')}` : `${title}, block #${block}`, missing.length > 0);
+      panel.setStatus(missing.length ? `missing: ${missing.join('; ')}` : title, missing.length > 0);
     }));
+  }
+
+  async function drawFields() {
+    const ok = runs.filter((r) => r.summary);
+    if (!ok.length) return;
+    const name = fieldSel.value;
+    const block = chosenBlocks()[0];
+    const size = blockSize();
+    fieldPanels.forEach((p) => p.dispose());
+    clear(fieldsGrid);
+    fieldPanels = ok.map((r, i) => {
+      const p = chartPanel(`cmp-field-${i}`, r.label, { height: 420,
+        csv: () => p.doc && { header: ['z (m)', 'r (m)', `${p.doc.name} (${p.doc.unit})`, 'count'],
+          rows: p.doc.z.flatMap((z, iz) => p.doc.r.map((rr, ir) => [z, rr, p.doc.values[iz][ir], p.doc.count[iz][ir]])) } });
+      fieldsGrid.append(p.panel);
+      return p;
+    });
+    const panels = fieldPanels;
+    const docs = await Promise.all(ok.map((r, i) => result(r.job.jobID, 'field', { name, block, size })
+      .catch((e) => { panels[i].setStatus(explain(e), true); return null; })));
+    if (stopped || panels !== fieldPanels) return;
+    const range = fieldRange(docs.filter(Boolean));
+    docs.forEach((doc, i) => {
+      if (!doc) return;
+      const r = ok[i];
+      const z0 = gridZ0(r.summary);
+      const p = panels[i];
+      p.doc = doc;
+      p.setHeight(Math.max(360, Math.min(700, doc.nz * 4 + 90)));
+      p.set(heatmapOption(doc, { range, compact: true,
+        zLines: zViews(r.summary).map((v) => ({ z: z0 + v.h, label: v.label })) }));
+      Object.assign(p.panel.dataset, { field: name, block: String(block), size: String(size), job: r.job.jobID, ready: '1' });
+      p.setStatus(`block #${block}, ${doc.snapshots} snapshots`);
+    });
   }
 
   // While any of the runs goes on, the page reloads their results.
@@ -184,6 +245,6 @@ export function mount(view, params) {
   return () => {
     stopped = true;
     clearTimeout(timer);
-    [flow, pressure, onset, ...profilePanels].forEach((p) => p.dispose());
+    [flow, pressure, onset, ...profilePanels, ...fieldPanels].forEach((p) => p.dispose());
   };
 }
