@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "client_commands.h"
 #include "granary/sim.h"
 
 static int cli_help(int argc, char **argv);
@@ -18,7 +19,7 @@ static const CliCommand commands[] = {
     {"validate", "SCENE.json", "check a scene: prints ok or the first error", cli_validate},
     {"expand", "SCENE.json", "print the scene's general form (shorthand expanded)", cli_expand},
     {"info", "RESULT.h5", "print the summary of a result file", cli_info},
-    {"help", "", "this list", cli_help},
+    CLIENT_COMMAND_ROWS{"help", "", "this list", cli_help},
     {"--version", "", "print the version", cli_version},
 };
 enum { NCOMMANDS = sizeof commands / sizeof commands[0] };
