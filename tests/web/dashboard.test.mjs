@@ -371,7 +371,19 @@ async function main() {
     }
     check(consoleErrors.length === 0, `no errors in the page console${consoleErrors.length ? `: ${consoleErrors.slice(0, 3).join(' | ')}` : ''}`);
 
-    // 10. A daemon with a bearer token: the dashboard says so, and works once
+    // 10. Dismissing a running job from its page (the confirm dialog accepted).
+    const long = await fetch(`${d.base}/processes/silo-discharge/execution`, {
+      method: 'POST', headers: { 'Content-Type': 'application/json' },
+      body: JSON.stringify({ inputs: { scene: latticeScene({ n: 300, settle: 30, settleKe: 1e-30 }) } }),
+    }).then((r) => r.json());
+    await page.goto(`${d.base}/#/run/${long.jobID}`);
+    await page.waitForSelector('#status-kv[data-status="running"]', { timeout: 60000 });
+    page.once('dialog', (dlg) => dlg.accept());
+    await page.click('#run-status button.danger');
+    await page.waitForSelector('#status-kv[data-status="dismissed"]', { timeout: 60000 });
+    check(true, 'a running job dismissed from its page');
+
+    // 11. A daemon with a bearer token: the dashboard says so, and works once
     // the token is set (kept in the browser's local storage).
     const t = await startDaemon(['--token', 'web-test-token']);
     try {
