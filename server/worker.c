@@ -368,9 +368,12 @@ static void set_final(JobRun *r, const char *status, const char *message, const 
     pthread_mutex_unlock(&r->slot->lock);
     if (dismissed) {
         if (r->writer) {
-            /* The slot is free now: no reader takes this job's io lock any more. */
+            /* The slot is free: no new reader takes this job's io lock; wait for
+             * one still reading. */
+            pthread_mutex_lock(&r->slot->io);
             gr_result_abort(r->writer);
             r->writer = NULL;
+            pthread_mutex_unlock(&r->slot->io);
         }
         grd_remove_dir(r->dir);
     }
@@ -456,6 +459,7 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
         return;
     }
     if (!is_parent) {
+        pthread_mutex_lock(&slot->io); /* readers see no half-created file */
         r->writer = make_writer(r, &scene, resumed, &err);
         if (!r->writer && resumed) {
             /* The result file is gone or broken: the run starts over. */
@@ -466,6 +470,7 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
             r->sim = make_sim(r, &scene, &opt, &resumed, &err);
             r->writer = r->sim ? make_writer(r, &scene, 0, &err) : NULL;
         }
+        pthread_mutex_unlock(&slot->io);
         if (!r->writer) {
             if (r->sim) {
                 gr_sim_free(r->sim);

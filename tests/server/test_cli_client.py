@@ -19,7 +19,11 @@ def cli(*args, env=None):
     return p.returncode, p.stdout, p.stderr
 
 
-probe = subprocess.run([CLI, "status", "--help"], capture_output=True, text=True)
+try:
+    probe = subprocess.run([CLI, "status", "--help"], capture_output=True, text=True)
+except FileNotFoundError:
+    print(f"skipped: no granary CLI at {CLI}")
+    sys.exit(77)
 if "unknown command" in probe.stderr:
     print("skipped: this granary CLI has no daemon client commands")
     sys.exit(77)
