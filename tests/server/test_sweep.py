@@ -47,6 +47,7 @@ try:
         grd.check(c["status"] == direct["status"] and
                   c["granary"]["error"] == direct["granary"]["error"],
                   f"child W/W_D={k['overweight']} ends like the direct run ({c['status']})")
+        grd.check(c["status"] == "successful", f"child W/W_D={k['overweight']} successful")
         if c["status"] == "successful" and direct["status"] == "successful":
             a = os.path.join(d.job_dir(c["jobID"]), "result.h5")
             b = os.path.join(d.job_dir(direct["jobID"]), "result.h5")
