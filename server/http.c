@@ -147,7 +147,9 @@ static enum MHD_Result send_response(struct MHD_Connection *c, const GrdRequest 
 {
     struct MHD_Response *r;
     const char *inm = grd_header(rq, MHD_HTTP_HEADER_IF_NONE_MATCH);
-    int not_modified = rs->status == 200 && rs->etag[0] && inm && strcmp(inm, rs->etag) == 0;
+    /* If-None-Match may list several tags or "*" (RFC 9110 13.1.2). */
+    int not_modified = rs->status == 200 && rs->etag[0] && inm &&
+                       (strstr(inm, rs->etag) != NULL || strcmp(inm, "*") == 0);
     if (not_modified) {
         if (rs->fd >= 0) {
             close(rs->fd);
