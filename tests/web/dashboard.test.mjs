@@ -5,8 +5,8 @@
 // with the API's JSON), the run page fits a narrow screen, the compare page
 // plots. Screenshots go to tests/artifacts/web/ and their paths are printed.
 //
-// usage: node tests/web/dashboard.test.mjs [--granaryd PATH] [--sweep] [--keep]
-// --sweep also runs a silo-sweep (3 children) and checks its compare page.
+// usage: node tests/web/dashboard.test.mjs [--granaryd PATH] [--sweep-w "0,4,20"] [--keep]
+// --sweep-w: the overweights W/W_D of the sweep submitted from the form (default "0").
 // needs: chromium (Debian package) and `npm ci` in web/ (playwright-core).
 import { spawn } from 'node:child_process';
 import { mkdtempSync, mkdirSync, readFileSync, rmSync, existsSync } from 'node:fs';
@@ -39,7 +39,7 @@ const argOf = (name, def) => {
 const binDir = process.env.GRANARY_BINARY_DIR || join(root, 'build');
 const granaryd = resolve(argOf('--granaryd', join(binDir, 'server', 'granaryd')));
 const keep = args.includes('--keep');
-const sweep = args.includes('--sweep') || process.env.GRANARY_WEB_SWEEP === '1';
+const sweepW = argOf('--sweep-w', process.env.GRANARY_WEB_SWEEP_W || '0');
 const usePreset = process.env.GRANARY_WEB_SCENE === 'preset';
 const artifacts = join(root, 'tests', 'artifacts', 'web');
 const JOB_TIMEOUT_MS = Number(process.env.GRANARY_WEB_JOB_TIMEOUT_MS || 600000);
@@ -328,12 +328,14 @@ async function main() {
 
     // 9. A sweep from the form; its compare page: one curve per child, and
     // h' against W on a log axis equal to the children's summaries.
-    if (sweep) {
+    // The tiny preset's silo shorthand; by default one free child (W = 0),
+    // --sweep-w "0,4,20" for forced ones.
+    {
+    const ws = sweepW.split(/[\s,]+/).filter(Boolean);
     await page.goto(`${d.base}/#/submit`);
+    await page.selectOption('#preset', 'tiny');
     await page.selectOption('#process', 'silo-sweep');
-    await page.selectOption('#scene-source', 'json');
-    await setText(page, '#scene-json', JSON.stringify(latticeScene({ piston: true }), null, 1));
-    await page.fill('#overweights', '0.5, 1, 2');
+    await page.fill('#overweights', ws.join(', '));
     await page.click('#submit-button');
     await page.waitForURL(/#\/run\//, { timeout: 15000 });
     const parent = decodeURIComponent(page.url().split('#/run/')[1]);
@@ -344,12 +346,12 @@ async function main() {
       kids = ((pj.granary && pj.granary.children) || []).map((c) => (typeof c === 'string' ? c : c.jobID));
       const states = await Promise.all(kids.map((k) => api(d.base, `/jobs/${k}`).then((j) => j.status)));
       if (pj.status === 'failed' || states.includes('failed')) throw new Error(`sweep failed: ${pj.status} ${states}`);
-      if (kids.length === 3 && states.every((st) => st === 'successful')) break;
+      if (kids.length === ws.length && states.every((st) => st === 'successful')) break;
       await sleep(2000);
     }
-    check(kids.length === 3, `sweep ${parent} ran 3 children in ${((Date.now() - t1) / 1000).toFixed(0)} s`);
+    check(kids.length === ws.length, `sweep ${parent} ran ${ws.length} child(ren) (W/W_D = ${ws.join(', ')}) in ${((Date.now() - t1) / 1000).toFixed(0)} s`);
     await page.waitForSelector('#run-children li', { timeout: 30000 });
-    check(await page.locator('#run-children li').count() === 3, 'the parent\'s page lists its 3 children');
+    check(await page.locator('#run-children li').count() === ws.length, 'the parent\'s page lists its children');
     await page.goto(`${d.base}/#/compare?jobs=${parent}`);
     await page.waitForSelector('#panel-cmp-profile-0[data-ready="1"]', { timeout: 60000 });
     const cmp2 = await page.evaluate(() => {
@@ -357,17 +359,16 @@ async function main() {
       const o = window.__granaryCharts['cmp-onset'].getOption();
       return { flows: f.series.length, xType: o.xAxis[0].type, onset: o.series[0].data };
     });
-    check(cmp2.flows === 3, `compare page: one flow curve per child (${cmp2.flows})`);
+    check(cmp2.flows === ws.length, `compare page: one flow curve per child (${cmp2.flows})`);
     const sums = await Promise.all(kids.map(async (k) => [await api(d.base, `/jobs/${k}`), await api(d.base, `/jobs/${k}/results/summary`)]));
-    const wantOnset = sums.filter(([, s]) => Number.isFinite(s.derived.onset_height))
+    // W = 0 has no place on a log axis: the free run is left out.
+    const wantOnset = sums.filter(([j, s]) => j.granary.overweight > 0 && Number.isFinite(s.derived.onset_height))
       .map(([j, s]) => [j.granary.overweight, s.derived.onset_height]).sort((a, b) => a[0] - b[0]);
     const gotOnset = [...cmp2.onset].sort((a, b) => a[0] - b[0]);
     check(cmp2.xType === 'log', 'h\' is plotted against W on a log axis');
     check(JSON.stringify(gotOnset) === JSON.stringify(wantOnset),
       `h'(W) points equal the children's summaries: ${JSON.stringify(gotOnset)}`);
     await shot(page, '07-sweep-compare');
-    } else {
-      console.log('  skip sweep (run with --sweep)');
     }
     check(consoleErrors.length === 0, `no errors in the page console${consoleErrors.length ? `: ${consoleErrors.slice(0, 3).join(' | ')}` : ''}`);
 
