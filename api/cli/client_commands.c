@@ -15,6 +15,18 @@
 
 enum { C_OK = 0, C_FAILED = 1, C_USAGE = 2 };
 
+/* `granary <cmd> --help`: the usage line of the command table row. */
+static int wants_help(int argc, char **argv, const char *usage)
+{
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0) {
+            printf("usage: granary %s %s\n", argv[0], usage);
+            return 1;
+        }
+    }
+    return 0;
+}
+
 /* A job id as the daemon makes them; anything else never reaches a URL. */
 static int id_ok(const char *s)
 {
@@ -47,6 +59,10 @@ static void sleep_s(double s)
 
 int cli_submit(int argc, char **argv)
 {
+    if (wants_help(argc, argv,
+                   "SCENE.json [--url URL] [--token T] [--sweep W1,W2,...] [--priority P]")) {
+        return C_OK;
+    }
     ClientConn c;
     client_conn_init(&c);
     const char *file = NULL, *sweep = NULL;
@@ -221,6 +237,9 @@ static int id_args(int argc, char **argv, ClientConn *c, const char **id, int *j
 
 int cli_status(int argc, char **argv)
 {
+    if (wants_help(argc, argv, "JOB_ID [--url URL] [--token T] [--json]")) {
+        return C_OK;
+    }
     ClientConn c;
     client_conn_init(&c);
     const char *id;
@@ -287,6 +306,9 @@ static json_t *follow(const ClientConn *c, const char *id, double interval, doub
 
 int cli_wait(int argc, char **argv)
 {
+    if (wants_help(argc, argv, "JOB_ID [--url URL] [--token T] [--interval S] [--timeout S]")) {
+        return C_OK;
+    }
     ClientConn c;
     client_conn_init(&c);
     const char *id;
@@ -339,6 +361,12 @@ static int add_param(char *q, size_t cap, const char *key, const char *value)
 
 int cli_fetch(int argc, char **argv)
 {
+    if (wants_help(argc, argv,
+                   "JOB_ID [-o FILE] [--what file|summary|series|flow|blocks|field|profile] "
+                   "[--name N] [--z Z | --r R] [--block K] [--size S] [--names A,B] [--csv] "
+                   "[--url URL] [--token T]")) {
+        return C_OK;
+    }
     static const char *const params[] = {"name", "names", "z",  "r",      "block",
                                          "size", "t0",    "t1", "scaled", "max_points"};
     ClientConn c;
