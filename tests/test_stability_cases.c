@@ -76,13 +76,24 @@ static void heavy_piston(void)
            "(weight %.4g N)\n",
            nload, peak, pz, pf, mass * PU_G);
     CHECK(nload > 10, "only %ld samples under the piston", nload);
-    /* Hertz at the static load (~13 kPa on 1 mm grains) gives ~0.7% of d; the drop
-     * of the piston through the 0.2 mm gap adds little. */
-    CHECK(peak > 0 && peak < 0.02, "peak overlap %.4g d not within (0, 0.02)", peak);
+    /* Static: Hertz at the mean load (~13 kPa on 1 mm grains) gives ~0.6% of d,
+     * the strongest force chains (3-5x the mean force, overlap ~ F^(2/3)) ~1.5%:
+     * the settled packing must stay under 2%. */
+    double final_ov = gr_sim_max_overlap(p->sim);
+    printf("  overlap at the end of the load stage %.4g d\n", final_ov);
+    CHECK(final_ov > 0 && final_ov < 0.02, "settled overlap %.4g d not within (0, 0.02)", final_ov);
+    /* Transient: the piston drops through the 0.2 mm gap onto a column whose
+     * static compression under W is a few 0.01 mm; the energy balance of a
+     * Hertzian spring, m g (gap + x) = (2/5) K x^(5/2), gives x ~ 3x static, so
+     * peak overlaps ~3x the static ~1.5%: bound 6%. */
+    CHECK(peak > 0 && peak < 0.06, "peak overlap %.4g d not within (0, 0.06)", peak);
     CHECK(has_piston, "no active piston after add_piston");
-    /* once settled the piston carries its weight on the grains */
-    if (has_piston)
+    /* once settled the piston rests on the grains: their push equals its weight
+     * (5% for the residual oscillation a settled state may keep) */
+    if (has_piston) {
         CHECK_REL(pf, mass * PU_G, 0.05, "grain force on the settled piston (N)");
+        CHECK(fabs(pv) < 1e-3, "piston still moving at %.3g m/s after settling", pv);
+    }
     long n = gr_sim_grain_count(p->sim), bad = 0;
     CHECK(n == 800, "%ld of 800 grains left (plugged silo)", n);
     double tol = 0.02 * PU_D; /* the deepest overlap allowed above */
