@@ -479,7 +479,7 @@ static int read_stage(SjCtx *c, const json_t *st, GrScene *s, GrStage *stage, in
     static const char *const fill[] = {"name", "type", "max_time", "timeout_is_error", NULL};
     static const char *const settle[] = {
         "name", "type", "ke_per_grain", "max_time", "timeout_is_error", NULL};
-    static const char *const piston[] = {"name", "type", "wall", "gap", NULL};
+    static const char *const piston[] = {"name", "type", "wall", "gap", "ramp_time", NULL};
     static const char *const plug[] = {"name", "type", "wall", NULL};
     static const char *const discharge[] = {
         "name", "type", "grains_left", "stall_time", "max_time", "timeout_is_error", NULL};
@@ -514,7 +514,8 @@ static int read_stage(SjCtx *c, const json_t *st, GrScene *s, GrStage *stage, in
         break;
     case GR_STAGE_ADD_PISTON:
         if (wall_ref(c, st, s, &stage->wall) ||
-            (rc = sj_number(c, st, "gap", 0, SJ_NONNEGATIVE, &stage->gap)) < 0)
+            (rc = sj_number(c, st, "gap", 0, SJ_NONNEGATIVE, &stage->gap)) < 0 ||
+            sj_number(c, st, "ramp_time", 0, SJ_NONNEGATIVE, &stage->ramp_time) < 0)
             return -1;
         *gap_given = rc == 1;
         break;

@@ -168,6 +168,7 @@ static json_t *stage(const GrScene *s, const GrStage *st, int *bad)
     case GR_STAGE_ADD_PISTON:
         set(o, "wall", json_string(s->walls[st->wall].name), bad);
         set(o, "gap", json_real(st->gap), bad);
+        set(o, "ramp_time", json_real(st->ramp_time), bad);
         break;
     case GR_STAGE_REMOVE_PLUG:
         set(o, "wall", json_string(s->walls[st->wall].name), bad);

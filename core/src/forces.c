@@ -216,5 +216,5 @@ void gr_forces(GrSim *sim)
         sim->wall_force[hit->wall][2] += hit->f[2];
     }
     if (sim->piston.active)
-        sim->piston.f = -sim->wall_force[sim->piston.wall][2];
+        sim->piston.f = sim->wall_force[sim->piston.wall][2]; /* upward push of the grains */
 }

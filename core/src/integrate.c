@@ -7,6 +7,18 @@
 
 #include "sim_internal.h"
 
+/* Laying the piston on: its weight grows linearly over the ramp, as a hand
+ * lowering it onto the grains would, instead of a drop whose impact on a
+ * rough free surface drives the top contacts deep. */
+double gr_piston_weight_factor(const GrSim *sim, double t)
+{
+    const GrPiston *p = &sim->piston;
+    if (p->ramp <= 0.0)
+        return 1.0;
+    double f = (t - p->t_laid) / p->ramp;
+    return f < 0.0 ? 0.0 : (f > 1.0 ? 1.0 : f);
+}
+
 void gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long *escaped)
 {
     GrStore *s = &sim->s;
@@ -74,7 +86,7 @@ void gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long
     GrPiston *pp = &sim->piston;
     *piston_disp = 0.0;
     if (pp->active) {
-        pp->v += h * (pp->f / pp->mass + gz);
+        pp->v += h * (pp->f / pp->mass + gz * gr_piston_weight_factor(sim, sim->run.time));
         pp->z += dt * pp->v;
         *piston_disp = fabs(pp->z - pp->z_ref);
     }
@@ -111,7 +123,8 @@ GrStatus gr_integrate_second(GrSim *sim, GrError *err)
     }
     GrPiston *pp = &sim->piston;
     if (pp->active) {
-        pp->v += h * (pp->f / pp->mass + gz);
+        pp->v +=
+            h * (pp->f / pp->mass + gz * gr_piston_weight_factor(sim, sim->run.time + sim->dt));
         if (!isfinite(pp->v) || !isfinite(pp->z))
             return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
                                 "stage %s, step %ld, t = %.9g s: the piston's state is not finite",

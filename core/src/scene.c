@@ -58,6 +58,8 @@ GrStage gr_stage_default(GrStageType type)
         s.timeout_is_error = 1;
         break;
     case GR_STAGE_ADD_PISTON:
+        s.ramp_time = 0.2;
+        break;
     case GR_STAGE_REMOVE_PLUG:
         break;
     case GR_STAGE_DISCHARGE:
@@ -678,6 +680,9 @@ static GrStatus check_stages(const GrScene *s, GrError *err)
                                    "this piston is active from the start (it has z_start)");
             if (!(isfinite(st->gap) && st->gap >= 0.0))
                 return stage_error(err, i, "gap", "the gap must be finite and >= 0 (m)");
+            if (!(isfinite(st->ramp_time) && st->ramp_time >= 0.0))
+                return stage_error(err, i, "ramp_time",
+                                   "the ramp time must be finite and >= 0 (s)");
             break;
         case GR_STAGE_REMOVE_PLUG:
             if (wall->type != GR_WALL_BASE)

@@ -106,7 +106,9 @@ typedef struct GrPiston {
     int active;
     double z, v, f; /* lower face height, velocity, grains' upward force */
     double mass;
-    double z_ref; /* at the last rebuild */
+    double z_ref;  /* at the last rebuild */
+    double t_laid; /* s, when add_piston laid it */
+    double ramp;   /* s, its weight grows linearly from 0 over this time */
 } GrPiston;
 
 /* Run progress: everything the stage machine needs to continue exactly. */
@@ -200,6 +202,7 @@ int gr_wall_near(const GrSim *sim, int wall, const GrV4 *p, double margin);
 double gr_wall_contact(const GrSim *sim, int wall, const GrV4 *p, double n[3], double vw[3]);
 
 /* integrate.c */
+double gr_piston_weight_factor(const GrSim *sim, double t);
 void gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long *escaped);
 GrStatus gr_integrate_second(GrSim *sim, GrError *err);
 double gr_kinetic_energy(const GrSim *sim);

@@ -116,6 +116,8 @@ static GrStatus begin_stage(GrSim *sim, const GrObserver *obs, int *instant, GrE
         sim->piston.z = top + st->gap;
         sim->piston.v = 0.0;
         sim->piston.f = 0.0;
+        sim->piston.t_laid = run->time;
+        sim->piston.ramp = st->ramp_time;
         sim->piston.active = 1;
         sim->force_rebuild = 1;
         *instant = 1;
@@ -186,8 +188,11 @@ static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus 
             int piston_ok = 1;
             if (p->active) {
                 ke += 0.5 * p->mass * p->v * p->v;
-                /* laid with a gap: not settled before it rests on the grains */
-                piston_ok = p->f > 0.5 * p->mass * fabs(sim->gravity[2]);
+                /* not settled before the piston rests on the grains with its full
+                 * weight (the ramp over) and carries it within 2% */
+                double w = p->mass * fabs(sim->gravity[2]);
+                piston_ok =
+                    gr_piston_weight_factor(sim, run->time) >= 1.0 && fabs(p->f - w) < 0.02 * w;
             }
             run->settle_ke = n ? ke / (double)n : 0.0;
             if (piston_ok && (n == 0 || ke / (double)n < st->ke_per_grain))

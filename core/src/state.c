@@ -67,6 +67,7 @@ static void hash_stage(Fnv *f, const GrStage *s)
     fnv_i(f, s->timeout_is_error);
     fnv_i(f, s->wall);
     fnv_d(f, s->gap);
+    fnv_d(f, s->ramp_time);
 }
 
 /* The scene parts a state saved in stage `stage` depends on. The piston's
@@ -219,6 +220,8 @@ enum {
     R_KE0,
     R_KE,
     R_PSTEPS,
+    R_PT0,
+    R_PRAMP,
     R_COUNT
 };
 _Static_assert((int)I_COUNT <= (int)GR_STATE_NINT, "state ints");
@@ -375,6 +378,8 @@ GrStatus gr_sim_save(const GrSim *sim, GrState *out, GrError *err)
     R[R_KE0] = run->settle_ke0;
     R[R_KE] = run->settle_ke;
     R[R_PSTEPS] = run->particle_steps;
+    R[R_PT0] = sim->piston.t_laid;
+    R[R_PRAMP] = sim->piston.ramp;
     out->scene_hash = scene_hash(&sim->scene, run->stage, run->stage_begun, sim->piston.active);
     return GR_OK;
 }
@@ -455,6 +460,8 @@ GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrSta
     sim->piston.v = R[R_PV];
     sim->piston.f = R[R_PF];
     sim->piston.mass = R[R_PMASS];
+    sim->piston.t_laid = R[R_PT0];
+    sim->piston.ramp = R[R_PRAMP];
     for (int w = 0; w < sim->scene.nwalls; w++)
         sim->plugged[w] = (int)((I[I_PLUGGED] >> w) & 1);
     if (st->nexits > sim->exits_cap) {

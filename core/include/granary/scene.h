@@ -104,6 +104,7 @@ typedef struct GrStage {
     int timeout_is_error; /* 1: reaching max_time before the condition fails the run */
     int wall;             /* ADD_PISTON / REMOVE_PLUG: index of the wall acted on */
     double gap;           /* ADD_PISTON: gap between highest grain top and piston (m) */
+    double ramp_time;     /* ADD_PISTON: s over which the piston's weight grows from 0 to W */
 } GrStage;
 
 typedef struct GrOutputs {
