@@ -53,7 +53,7 @@ static Column column(double ds, long count)
         " \"outputs\": {\"series_interval\": 1e-3},"
         " \"numerics\": {\"dt\": 5e-6}}",
         -PU_G, PU_Y, PU_NU, PU_RHO, MU_W, count, PU_D, rs - 0.0002, rs);
-    PuSim *p = pu_sim_new(json, 2);
+    PuSim *p = pu_sim_new(json, 1);
     free(json);
     if (!p)
         return out;

@@ -54,7 +54,7 @@ static void heavy_piston(void)
         " \"outputs\": {\"series_interval\": 2e-4},"
         " \"numerics\": {\"dt\": 5e-6}}",
         rs, rs - 0.0001, mass);
-    PuSim *p = pu_sim_new(json, 2);
+    PuSim *p = pu_sim_new(json, 1);
     free(json);
     CHECK(p != NULL, "heavy piston scene rejected");
     if (!p)
