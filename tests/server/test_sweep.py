@@ -12,7 +12,7 @@ import grd
 SCENE = {
     "name": "sweep-tiny", "seed": 5,
     "silo": {"silo_diameter": 0.008, "orifice_diameter": 0.004, "grain_diameter": 0.001,
-             "grain_count": 120, "settle_ke": 1e-9, "settle_max_time": 0.1,
+             "grain_count": 120, "settle_ke": 1e-9, "settle_max_time": 0.4,
              "discharge_max_time": 0.2, "stall_time": 0.1},
     "outputs": {"series_interval": 0.002, "fields": {"every": 2000}},
     "numerics": {"sync_every": 1000},
