@@ -82,10 +82,11 @@ static void heavy_piston(void)
     double final_ov = gr_sim_max_overlap(p->sim);
     printf("  overlap at the end of the load stage %.4g d\n", final_ov);
     CHECK(final_ov > 0 && final_ov < 0.02, "settled overlap %.4g d not within (0, 0.02)", final_ov);
-    /* Transient: the piston drops through the 0.2 mm gap onto a column whose
-     * static compression under W is a few 0.01 mm; the energy balance of a
-     * Hertzian spring, m g (gap + x) = (2/5) K x^(5/2), gives x ~ 3x static, so
-     * peak overlaps ~3x the static ~1.5%: bound 6%. */
+    /* Transient: at worst the piston falls freely through the 0.2 mm gap onto a
+     * column whose static compression under W is a few 0.01 mm; the energy
+     * balance of a Hertzian spring, m g (gap + x) = (2/5) K x^(5/2), gives x ~ 3x
+     * static, so peak overlaps ~3x the static ~1.5%: bound 6% (a weight ramped
+     * in gradually stays well below). */
     CHECK(peak > 0 && peak < 0.06, "peak overlap %.4g d not within (0, 0.06)", peak);
     CHECK(has_piston, "no active piston after add_piston");
     /* once settled the piston rests on the grains: their push equals its weight
