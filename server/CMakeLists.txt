@@ -12,6 +12,12 @@ target_compile_definitions(granaryd PRIVATE
   GRD_SOURCE_WEB_DIR="${PROJECT_SOURCE_DIR}/web"
   GRD_DEFAULT_WEB_DIR="${CMAKE_INSTALL_PREFIX}/share/granary/web")
 install(TARGETS granaryd RUNTIME DESTINATION bin)
+# What the installed daemon serves and documents (share/granary/web is its
+# default --web-dir; deploy/granaryd.service points at the API document).
+if(EXISTS ${PROJECT_SOURCE_DIR}/web/dist)
+  install(DIRECTORY ${PROJECT_SOURCE_DIR}/web/dist/ DESTINATION share/granary/web)
+endif()
+install(FILES ${PROJECT_SOURCE_DIR}/api/API.md DESTINATION share/doc/granary)
 
 # End-to-end tests against a real daemon (python3, standard library only).
 find_program(PYTHON3 python3)
