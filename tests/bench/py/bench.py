@@ -104,17 +104,19 @@ def liggghts_silo(args):
     save(args.out, "liggghts_silo", res)
     if args.skip_full:
         return res
-    # the full discharge, once, with the best 2-rank layout
+    # the full discharge, once
     log = os.path.join(d, "discharge_full.log")
     finished = os.path.exists(log) and "discharge full: steps" in open(log, errors="replace").read()
     if finished and "full" not in res and "full" not in args.redo:
         # a discharge that ran to its end outside this driver (or before a crash of it)
         res["full"] = liggghts.loop_times(log, n0)
-        res["full"]["ranks"] = 2
+        res["full"]["ranks"] = None
     if "full" not in res or "full" in args.redo:
-        px, py, pz = best2["layout"].split()
+        # the fastest configuration measured (on a loaded machine 1 rank can beat 2)
+        best = max(timing.values(), key=lambda v: v["particle_steps_per_s"])
+        px, py, pz = best["layout"].split()
         shutil.rmtree(os.path.join(d, "dump_full"), ignore_errors=True)
-        r = liggghts.run("silo_discharge.in", 2,
+        r = liggghts.run("silo_discharge.in", best["ranks"],
                          {"out": d, "px": px, "py": py, "pz": pz, "nsteps": 0, "tag": "full",
                           "stall": 0.05, "tmax": 3.0}, d, "full")
         r.update(liggghts.loop_times(os.path.join(d, "discharge_full.log"), n0))
@@ -190,7 +192,9 @@ def granary_flow(path):
     der = granary.read_derived(path)
     frames = list(granary.particle_frames(path))
     step0, pos0, _, rad0 = frames[0]
-    bulk = measure.column_bulk_density(pos0[:, 2], rad0, RS, RHO)
+    # the engine's own bulk density is taken at the discharge's start with the same
+    # definition; the first particle frame may come a few thousand steps later
+    bulk = der.get("packing.bulk_density") or measure.column_bulk_density(pos0[:, 2], rad0, RS, RHO)
     out = flow_numbers(t, in_silo, in_silo[0], bulk)
     out["core_bulk_density"] = measure.core_bulk_density(pos0[:, 2], rad0, RS, RHO, D)
     out["engine_steady_rate"] = der.get("derived.steady_rate")

@@ -17,7 +17,8 @@ RSS_RE = re.compile(r"Maximum resident set size \(kbytes\): (\d+)")
 
 def command(input_name, ranks, variables):
     """The command line running one input on `ranks` MPI ranks (1 = no mpirun)."""
-    cmd = ["liggghts", "-echo", "none", "-screen", "none",
+    # (no "-screen none": LIGGGHTS 3.8 mesh fixes print to the screen unchecked and crash)
+    cmd = ["liggghts", "-echo", "none",
            "-in", os.path.join(INPUTS, input_name), "-var", "indir", INPUTS]
     for k, v in variables.items():
         cmd += ["-var", k, str(v)]

@@ -72,6 +72,8 @@ def wall_per_sim(r):
         return None
     if r.get("loop_s") and r.get("steps"):
         return r["loop_s"] / (r["steps"] * DT)
+    if r.get("cli_wall_s") and r.get("steps"):
+        return r["cli_wall_s"] / (r["steps"] * DT)
     if r.get("cli_wall_s") and r.get("simulated_s"):
         return r["cli_wall_s"] / r["simulated_s"]
     return None
@@ -107,8 +109,13 @@ def write(out, path):
     w.append("## Scaled silo: speed\n")
     w.append("Ds = 20 mm, D = 10 mm, d = 1 mm, 14000 grains, dt = 5e-6 s; the same scene in both "
              "codes (`scenes/silo-bench.json`, `liggghts/silo_*.in`). Speed measured over the first "
-             "%s steps of the discharge from each code's own settled packing; particle-steps "
-             "count the grains present at each step.\n" % (L.get("timing", {}).get("t1_111", {}).get("steps", "4000")))
+             "%s steps of the discharge from the same settled packing (LIGGGHTS' own, given to "
+             "Granary as listed grains with their velocities); particle-steps count the grains "
+             "present at each step. LIGGGHTS' time is its loop time; Granary's is the CLI's run "
+             "time, which also holds its set-up and result writing. CPU seconds are user + "
+             "system of all processes (/usr/bin/time -v): on an overloaded machine they measure "
+             "the work better than the wall time, though MPI and OpenMP waiting spins count in "
+             "them.\n" % (L.get("timing", {}).get("t1_111", {}).get("steps", "4000")))
     lt = L.get("timing", {})
     gt = G.get("timing", {})
     l1 = lt.get("t1_111")
@@ -158,8 +165,8 @@ def write(out, path):
             ("simulated discharge (s)", "simulated_s", "%.3f"), ("grains left", "grains_left", "%d")]
     for name, k, fm in rows:
         w.append("| %s | %s | %s |" % (name, f(lf.get(k), fm), f(gf.get(k), fm)))
-    w.append("| wall s of the full discharge (2 cores) | %s | %s |" % (
-        f(lf.get("wall_s"), "%.0f"), f(gf.get("wall_s"), "%.0f")))
+    w.append("| wall s of the full discharge (ranks / threads) | %s (%s) | %s (%s) |" % (
+        f(lf.get("wall_s"), "%.0f"), lf.get("ranks", "-"), f(gf.get("wall_s"), "%.0f"), gf.get("threads", "-")))
     w.append("| wall s per simulated s, full discharge | %s | %s |" % (
         f(ratio(lf.get("loop_s"), lf.get("simulated_s"))), f(ratio(gf.get("cli_wall_s"), gf.get("simulated_s")))))
     if gf.get("engine_steady_rate") is not None:
