@@ -6,7 +6,7 @@
 // plots. Screenshots go to tests/artifacts/web/ and their paths are printed.
 //
 // usage: node tests/web/dashboard.test.mjs [--granaryd PATH] [--sweep-w "0,4,20"] [--keep]
-// --sweep-w: the overweights W/W_D of the sweep submitted from the form (default "0").
+// --sweep-w: the overweights W/W_D of the sweep submitted from the form (default "0,4").
 // needs: chromium (Debian package) and `npm ci` in web/ (playwright-core).
 import { spawn } from 'node:child_process';
 import { mkdtempSync, mkdirSync, readFileSync, rmSync, existsSync } from 'node:fs';
@@ -39,7 +39,7 @@ const argOf = (name, def) => {
 const binDir = process.env.GRANARY_BINARY_DIR || join(root, 'build');
 const granaryd = resolve(argOf('--granaryd', join(binDir, 'server', 'granaryd')));
 const keep = args.includes('--keep');
-const sweepW = argOf('--sweep-w', process.env.GRANARY_WEB_SWEEP_W || '0');
+const sweepW = argOf('--sweep-w', process.env.GRANARY_WEB_SWEEP_W || '0,4');
 const usePreset = process.env.GRANARY_WEB_SCENE === 'preset';
 const artifacts = join(root, 'tests', 'artifacts', 'web');
 const JOB_TIMEOUT_MS = Number(process.env.GRANARY_WEB_JOB_TIMEOUT_MS || 600000);
