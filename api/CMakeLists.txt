@@ -10,5 +10,7 @@ file(GLOB CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.c)
 if(CLI_SOURCES)
   add_executable(granary ${CLI_SOURCES})
   target_include_directories(granary PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
-  target_link_libraries(granary PRIVATE granary_api)
+  # the daemon client commands (cli/client_*.c) speak HTTP through libcurl
+  find_package(CURL REQUIRED)
+  target_link_libraries(granary PRIVATE granary_api CURL::libcurl)
 endif()

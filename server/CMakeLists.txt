@@ -63,8 +63,3 @@ if(EXISTS ${FUZZ_DIR}/fuzz_scene.c)
   endif()
 endif()
 
-# The `granary` CLI's daemon client commands (api/cli/client_*.c) use libcurl.
-find_package(CURL REQUIRED)
-if(TARGET granary)
-  target_link_libraries(granary PRIVATE CURL::libcurl)
-endif()
