@@ -28,7 +28,7 @@ SCENES = os.path.join(BENCH, "scenes")
 N_GRAINS, RS, D_ORIFICE, D, RHO, DT = 14000, 0.01, 0.01, 0.001, 2500.0, 5e-6
 Z_VIEWS = {"D/2": D_ORIFICE / 2, "Ds/2": RS}
 BLOCK = (0.3, 0.7)  # the profiles' block: grains in the silo between these fractions of N
-TIMING_STEPS = 2000
+TIMING_STEPS = 5000
 
 
 def save(out, part, data):
@@ -233,7 +233,7 @@ def contact_cases(args, cli):
 
 # ---------------------------------------------------------------- cost against size
 
-SIZES = [(5000, 4000), (20000, 2000), (80000, 1000), (300000, 500)]
+SIZES = [(5000, 2000), (20000, 1000), (80000, 500), (300000, 200)]
 
 
 def settled_state(args):
@@ -299,6 +299,9 @@ def main():
     ap.add_argument("--redo", nargs="*", default=[],
                     help="re-measure: prepare timing full sizes (the named steps)")
     ap.add_argument("--max-size", type=int, default=300000, help="largest packing of the size runs")
+    ap.add_argument("--dt-grains", type=int, default=N_GRAINS,
+                    help="grains of the time-step study's silo (each of its 8 runs is a whole "
+                         "pour, settle and discharge)")
     ap.add_argument("--skip-full", action="store_true",
                     help="timing runs only: no full discharges (they take the longest)")
     args = ap.parse_args()
@@ -318,7 +321,7 @@ def main():
         sizes(args, cli)
     if "dtstudy" in parts and cli:
         import dtstudy
-        dtstudy.run(args, cli)
+        dtstudy.run(args, cli, args.dt_grains)
     if "report" in parts:
         import report
         report.write(args.out, os.path.join(BENCH, "RESULTS.md"))

@@ -79,6 +79,28 @@ def wall_per_sim(r):
     return None
 
 
+def plot_profiles(lp, gp, png):
+    """v_z(r) of both codes at both heights, with the block's standard errors."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for ax, zk in zip(axes, ("D/2", "Ds/2")):
+        for prof, name, style in ((lp.get(zk), "LIGGGHTS", "o-"), (gp.get(zk), "Granary", "s--")):
+            if prof:
+                r = [x * 1e3 for x in prof["r"]]
+                ax.errorbar(r, prof["vz"], yerr=prof["se"], fmt=style, ms=4, capsize=2, label=name)
+        ax.set_title("z = %s" % zk)
+        ax.set_xlabel("r (mm)")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("v_z (m/s)")
+    axes[0].legend()
+    fig.suptitle("Scaled silo: v_z(r), block of 70% to 30% of the grains remaining")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
 def write(out, path):
     L = _load(out, "liggghts_silo") or {}
     G = _load(out, "granary_silo") or {}
@@ -180,6 +202,9 @@ def write(out, path):
              "is the RMS over bins of sqrt(se_L^2 + se_G^2), se the standard error of a bin's "
              "mean over the block's snapshots.\n")
     lp, gp = lf.get("profiles", {}), gf.get("profiles", {})
+    if lp or gp:
+        plot_profiles(lp, gp, os.path.join(os.path.dirname(path), "profiles.png"))
+        w.append("Plot: `profiles.png`.\n")
     for zk in ("D/2", "Ds/2"):
         a, b = lp.get(zk), gp.get(zk)
         if not a and not b:
@@ -230,16 +255,32 @@ def write(out, path):
     w.append("Packings of N grains made of stacked copies of the settled scaled silo (same grains "
              "in both codes), discharging through the open orifice for the given steps. Peak RSS "
              "from /usr/bin/time -v (for 2 LIGGGHTS ranks: the larger rank).\n")
+    w.append("RSS per grain is the peak RSS over N; the marginal cost per grain (the slope "
+             "between consecutive sizes) leaves out the fixed part (libraries, meshes, buffers). "
+             "Granary's peak holds its parsed scene too: these packings come as listed grains, "
+             "a JSON tree of about 3 numbers per grain that a poured scene does not have.\n")
     w.append("| N | steps | LIGGGHTS 1 rank p-steps/s | LIGGGHTS 2 ranks | Granary 1 thread | "
-             "Granary 2 threads | LIGGGHTS RSS/grain (kB, 1 rank) | Granary RSS/grain (kB, 1 thread) |")
-    w.append("|---|---|---|---|---|---|---|---|")
+             "Granary 2 threads | Granary/LIGGGHTS 1 core | peak RSS LIGGGHTS / Granary (MB) | "
+             "RSS per grain LIGGGHTS / Granary (kB) | marginal kB per grain LIGGGHTS / Granary |")
+    w.append("|---|---|---|---|---|---|---|---|---|---|")
+    prev = None
     for n in sorted(S, key=int):
         r = S[n]
         li, gr = r.get("liggghts", {}), r.get("granary", {})
-        rss = lambda x: (x or {}).get("peak_rss_kb") / int(n) if (x or {}).get("peak_rss_kb") else None
-        w.append("| %s | %s | %s | %s | %s | %s | %s | %s |" % (
+        rl = (li.get("1") or {}).get("peak_rss_kb")
+        rg = (gr.get("1") or {}).get("peak_rss_kb")
+        marg = ["-", "-"]
+        if prev:
+            for k, (a, b) in enumerate(((prev[1], rl), (prev[2], rg))):
+                if a and b:
+                    marg[k] = "%.2f" % ((b - a) / (int(n) - prev[0]))
+        w.append("| %s | %s | %s | %s | %s | %s | %s | %s / %s | %s / %s | %s / %s |" % (
             n, r.get("steps"), f(ps(li.get("1"))), f(ps(li.get("2"))), f(ps(gr.get("1"))),
-            f(ps(gr.get("2"))), f(rss(li.get("1")), "%.2f"), f(rss(gr.get("1")), "%.2f")))
+            f(ps(gr.get("2"))), f(ratio(ps(gr.get("1")), ps(li.get("1"))), "%.2f"),
+            f(rl / 1024 if rl else None, "%.0f"), f(rg / 1024 if rg else None, "%.0f"),
+            f(rl / int(n) if rl else None, "%.2f"), f(rg / int(n) if rg else None, "%.2f"),
+            marg[0], marg[1]))
+        prev = (int(n), rl, rg)
     w.append("")
 
     w.append("## Time step and stiffness (Granary)\n")
