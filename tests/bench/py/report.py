@@ -162,6 +162,13 @@ def write(out, path):
         "%s / %s" % (f(r.get("load_before"), "%.1f"), f(r.get("load_after"), "%.1f")) if r else "-"
         for r in (l1, l2, g1, g2)))
     w.append("")
+    if loads and max(loads) > (ncpu or 1) - 0.5:
+        w.append("**Caveat:** the machine was shared while these ran (1-min load average up to %s on "
+                 "%s cores). A 2-rank or 2-thread run then waits on its descheduled partner at every "
+                 "step (MPI and OpenMP spin-waits), so the 2-core columns measure the contention, not "
+                 "the codes' scaling; the same runs repeated minutes apart varied by up to 10x. The "
+                 "1-core columns are the more telling ones. Rerun `tests/bench/run.sh liggghts granary "
+                 "--skip-full --redo timing` on a quiet machine.\n" % (f(max(loads), "%.1f"), ncpu))
     if l2:
         w.append("LIGGGHTS 2-rank layout: `processors %s` (best of the layouts below).\n" % l2["layout"])
     w.append("| LIGGGHTS layout | ranks | steps | loop s | particle-steps/s | CPU s | load before / after |")
