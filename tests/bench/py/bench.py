@@ -174,14 +174,16 @@ def granary_silo(args, cli):
     if args.skip_full:
         return res
     if not os.path.exists(packing) or "prepare" in args.redo:
-        res["prepare"] = granary.run(cli, scene, os.path.join(d, "prepare.h5"), d, "prepare", 2,
+        res["prepare"] = granary.run(cli, scene, os.path.join(d, "prepare.h5"), d, "prepare", 1,
                                      ["--save-packing", packing])
         save(args.out, "granary_silo", res)
     full_h5 = os.path.join(d, "full.h5")
     if "full" not in res and os.path.exists(full_h5) and "full" not in args.redo:
         res["full"] = {}  # finished outside this driver: flow and profiles only
     if "full" not in res or "full" in args.redo:
-        res["full"] = granary.run(cli, scene, full_h5, d, "full", 2, ["--packing", packing])
+        # the fastest configuration measured (on a loaded machine 1 thread can beat 2)
+        threads = max(timing.values(), key=lambda v: v["particle_steps_per_s"])["threads"]
+        res["full"] = granary.run(cli, scene, full_h5, d, "full", threads, ["--packing", packing])
     res["full"].update(granary_flow(full_h5))
     save(args.out, "granary_silo", res)
     return res
