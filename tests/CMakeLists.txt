@@ -13,6 +13,15 @@ foreach(src ${TEST_SOURCES})
                        ENVIRONMENT "OMP_WAIT_POLICY=passive;GRANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR};GRANARY_BINARY_DIR=${PROJECT_BINARY_DIR}")
 endforeach()
 
+# Engine tests that are quick enough to run again under the sanitizers.
+foreach(name test_physics_normal_impact test_physics_oblique_impact test_physics_incline
+             test_physics_energy test_stability_cases)
+  if(TEST ${name})
+    get_test_property(${name} LABELS _labels)
+    set_tests_properties(${name} PROPERTIES LABELS "${_labels};sanitize")
+  endif()
+endforeach()
+
 # Browser tests of the dashboard (need granaryd, node and Debian's chromium).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/web/CMakeLists.txt)
   add_subdirectory(web)

@@ -299,7 +299,7 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
         nb->start[i + 1] += nb->start[i];
     long np = nb->start[n];
     long cap = nb->cap;
-    if (np > cap) {
+    if (np > cap || !nb->j) { /* never NULL: the fill pass offsets into it */
         long ncap = np + np / 4 + 1024;
         int32_t *j = realloc(nb->j, (size_t)ncap * sizeof *j);
         if (j)
