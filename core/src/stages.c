@@ -290,6 +290,7 @@ static double stage_weight(GrStageType t)
 typedef struct ProgressClock {
     double t_start, t_last;
     double psteps_last;
+    double psteps_start;
 } ProgressClock;
 
 static GrStatus progress(GrSim *sim, const GrObserver *obs, ProgressClock *pc, int final,
@@ -316,6 +317,9 @@ static GrStatus progress(GrSim *sim, const GrObserver *obs, ProgressClock *pc, i
     double wall = now - pc->t_start;
     double rate =
         now > pc->t_last ? (sim->run.particle_steps - pc->psteps_last) / (now - pc->t_last) : 0.0;
+    /* the last report gives the whole run's mean, not its last few steps' */
+    if (final && now > pc->t_start)
+        rate = (sim->run.particle_steps - pc->psteps_start) / (now - pc->t_start);
     GrProgress p = {.stage = sim->run.stage,
                     .stage_name = gr_stage_label(sim),
                     .nstages = sim->scene.nstages,
@@ -339,7 +343,8 @@ GrStatus gr_stages_run(GrSim *sim, const GrObserver *obs, long limit, GrError *e
 {
     GrRun *run = &sim->run;
     const GrOutputs *out = &sim->scene.outputs;
-    ProgressClock pc = {gr_wall_seconds(), gr_wall_seconds(), run->particle_steps};
+    ProgressClock pc = {gr_wall_seconds(), gr_wall_seconds(), run->particle_steps,
+                        run->particle_steps};
     long done = 0;
     long sync_every = sim->scene.numerics.sync_every > 0 ? sim->scene.numerics.sync_every : 10000;
     GrStatus s;
