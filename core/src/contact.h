@@ -14,6 +14,10 @@
 #define GRANARY_CONTACT_H
 
 #include <math.h>
+#include <string.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "sim_internal.h"
 
@@ -105,5 +109,178 @@ static inline void gr_contact(const GrPairCoef *c, double rstar, double mstar, d
     out->tj[1] = -cj * nxf[1];
     out->tj[2] = -cj * nxf[2];
 }
+
+/* The same law for a chunk of grain-grain contacts in SoA form, GR_VW lanes
+ * at a time in GCC vector types (the auto-vectoriser would not touch sqrt
+ * while sqrt may set errno, and the build keeps math-errno on). Every lane
+ * performs the operations of gr_contact in the same order, sliding and
+ * sticking are both computed and blended, and vector sqrt, div, add and mul
+ * round as the scalar ones do (no contraction: -ffp-contract=off), so a lane
+ * gives the bits gr_contact gives. */
+#define GR_CHUNK 32
+#define GR_VW 4
+
+/* The helpers below pass 32-byte vectors by value; they are static and
+ * always inlined, so no ABI is ever involved and GCC's note about the AVX
+ * calling convention does not apply. */
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+typedef double GrVd __attribute__((vector_size(GR_VW * sizeof(double))));
+typedef long long GrVl __attribute__((vector_size(GR_VW * sizeof(double))));
+
+/* the inputs, listed once for the padding of a partial chunk:
+ * d = x_i - x_j, radii, v_r = v_i - v_j, inverse masses (unused when R* and
+ * m* are constants), angular velocities, history (updated in place), pair
+ * coefficients */
+#define GR_CHUNK_INPUTS(X)                                                                         \
+    X(dx)                                                                                          \
+    X(dy)                                                                                          \
+    X(dz) X(ri) X(rj) X(vx) X(vy) X(vz) X(imi) X(imj) X(wix) X(wiy) X(wiz) X(wjx) X(wjy) X(wjz)    \
+        X(xix) X(xiy) X(xiz) X(ystar) X(gstar) X(mu) X(gnf) X(gtf)
+#define GR_CHUNK_OUTPUTS(X)                                                                        \
+    X(fx) X(fy) X(fz) X(fn) X(tix) X(tiy) X(tiz) X(tjx) X(tjy) X(tjz) X(delta) X(ci) X(cj)
+#define GR_CHUNK_FIELD(f) _Alignas(32) double f[GR_CHUNK];
+
+typedef struct GrContactChunk {
+    GR_CHUNK_INPUTS(GR_CHUNK_FIELD)
+    /* out: force on i, normal force, torques, overlap, lever arms */
+    GR_CHUNK_OUTPUTS(GR_CHUNK_FIELD)
+} GrContactChunk;
+
+static inline __attribute__((always_inline)) GrVd gr_vload(const double *p)
+{
+    GrVd v;
+    memcpy(&v, p, sizeof v);
+    return v;
+}
+
+static inline __attribute__((always_inline)) void gr_vstore(double *p, GrVd v)
+{
+    memcpy(p, &v, sizeof v);
+}
+
+/* lane by lane: a where m is set, else b */
+static inline __attribute__((always_inline)) GrVd gr_vsel(GrVl m, GrVd a, GrVd b)
+{
+    return (GrVd)(((GrVl)a & m) | ((GrVl)b & ~m));
+}
+
+static inline __attribute__((always_inline)) GrVd gr_vabs(GrVd a)
+{
+    return (GrVd)((GrVl)a & 0x7fffffffffffffffLL);
+}
+
+static inline __attribute__((always_inline)) GrVd gr_vsqrt(GrVd a)
+{
+#if defined(__SSE2__)
+    /* two SSE2 square roots: the baseline of x86-64, so every clone has it */
+    __m128d lo = {a[0], a[1]}, hi = {a[2], a[3]};
+    lo = _mm_sqrt_pd(lo);
+    hi = _mm_sqrt_pd(hi);
+    return (GrVd){lo[0], lo[1], hi[0], hi[1]};
+#else
+    for (int k = 0; k < GR_VW; k++)
+        a[k] = sqrt(a[k]);
+    return a;
+#endif
+}
+
+/* Lanes l .. l + GR_VW - 1 of a chunk: rot with rotation and friction (else
+ * normal force only), mono with the constants R* = rstar_c, m* = mstar_c. */
+static inline __attribute__((always_inline)) void gr_contact_block(GrContactChunk *restrict c,
+                                                                   int l, const int rot,
+                                                                   const int mono, double rstar_c,
+                                                                   double mstar_c, double dt)
+{
+#define LD(f) gr_vload(&c->f[l])
+#define ST(f, v) gr_vstore(&c->f[l], (v))
+    GrVd dx = LD(dx), dy = LD(dy), dz = LD(dz);
+    GrVd ri = LD(ri), rj = LD(rj);
+    GrVd d2 = dx * dx + dy * dy + dz * dz;
+    GrVd rsum = ri + rj;
+    GrVd dist = gr_vsqrt(d2);
+    GrVd inv = 1.0 / dist;
+    GrVd n0 = dx * inv, n1 = dy * inv, n2 = dz * inv;
+    GrVd delta = rsum - dist;
+    GrVd rstar, mstar;
+    if (mono) {
+        rstar = (GrVd){0} + rstar_c;
+        mstar = (GrVd){0} + mstar_c;
+    } else {
+        rstar = ri * rj / rsum;
+        mstar = 1.0 / (LD(imi) + LD(imj));
+    }
+    GrVd ci = ri - 0.5 * delta, cj = rj - 0.5 * delta;
+    GrVd vr0 = LD(vx), vr1 = LD(vy), vr2 = LD(vz);
+    GrVd srd = gr_vsqrt(rstar * delta);
+    GrVd kn = (4.0 / 3.0) * LD(ystar) * srd;
+    GrVd q = gr_vsqrt(mstar * srd);
+    GrVd gn = LD(gnf) * q;
+    GrVd vn = vr0 * n0 + vr1 * n1 + vr2 * n2;
+    GrVd fn = kn * delta - gn * vn;
+    GrVd f0 = fn * n0, f1 = fn * n1, f2 = fn * n2;
+    ST(fn, fn);
+    ST(delta, delta);
+    ST(ci, ci);
+    ST(cj, cj);
+    if (!rot) {
+        ST(fx, f0);
+        ST(fy, f1);
+        ST(fz, f2);
+        return;
+    }
+    GrVd vt0 = vr0 - vn * n0, vt1 = vr1 - vn * n1, vt2 = vr2 - vn * n2;
+    /* starting from 0.0 as gr_contact does keeps even the signs of zeros */
+    GrVd ws0 = (GrVd){0}, ws1 = (GrVd){0}, ws2 = (GrVd){0};
+    ws0 += ci * LD(wix);
+    ws1 += ci * LD(wiy);
+    ws2 += ci * LD(wiz);
+    ws0 += cj * LD(wjx);
+    ws1 += cj * LD(wjy);
+    ws2 += cj * LD(wjz);
+    GrVd vtr0 = vt0 - (ws1 * n2 - ws2 * n1);
+    GrVd vtr1 = vt1 - (ws2 * n0 - ws0 * n2);
+    GrVd vtr2 = vt2 - (ws0 * n1 - ws1 * n0);
+    GrVd x0 = LD(xix), x1 = LD(xiy), x2 = LD(xiz);
+    x0 += vtr0 * dt;
+    x1 += vtr1 * dt;
+    x2 += vtr2 * dt;
+    GrVd xn = x0 * n0 + x1 * n1 + x2 * n2;
+    x0 -= xn * n0;
+    x1 -= xn * n1;
+    x2 -= xn * n2;
+    GrVd kt = 8.0 * LD(gstar) * srd;
+    GrVd ft0 = -kt * x0, ft1 = -kt * x1, ft2_ = -kt * x2;
+    GrVd ft2 = ft0 * ft0 + ft1 * ft1 + ft2_ * ft2_;
+    GrVd fmax = LD(mu) * gr_vabs(fn);
+    GrVl slide = (GrVl)(ft2 > fmax * fmax);
+    /* both branches, then a blend; when sliding ft2 > 0, and the 1.0 only
+     * keeps the unused lanes finite */
+    GrVd s = fmax / gr_vsqrt(gr_vsel(slide, ft2, (GrVd){0} + 1.0));
+    GrVd fs0 = ft0 * s, fs1 = ft1 * s, fs2 = ft2_ * s;
+    GrVd gt = LD(gtf) * q;
+    GrVd fk0 = ft0 - gt * vtr0, fk1 = ft1 - gt * vtr1, fk2 = ft2_ - gt * vtr2;
+    ft0 = gr_vsel(slide, fs0, fk0);
+    ft1 = gr_vsel(slide, fs1, fk1);
+    ft2_ = gr_vsel(slide, fs2, fk2);
+    ST(xix, gr_vsel(slide, -fs0 / kt, x0));
+    ST(xiy, gr_vsel(slide, -fs1 / kt, x1));
+    ST(xiz, gr_vsel(slide, -fs2 / kt, x2));
+    ST(fx, f0 + ft0);
+    ST(fy, f1 + ft1);
+    ST(fz, f2 + ft2_);
+    GrVd nxf0 = n1 * ft2_ - n2 * ft1, nxf1 = n2 * ft0 - n0 * ft2_, nxf2 = n0 * ft1 - n1 * ft0;
+    ST(tix, -ci * nxf0);
+    ST(tiy, -ci * nxf1);
+    ST(tiz, -ci * nxf2);
+    ST(tjx, -cj * nxf0);
+    ST(tjy, -cj * nxf1);
+    ST(tjz, -cj * nxf2);
+#undef LD
+#undef ST
+}
+
+#pragma GCC diagnostic pop
 
 #endif

@@ -12,6 +12,10 @@
 #include "contact.h"
 #include "sim_internal.h"
 
+/* GCC notes the AVX calling convention of 32-byte vectors at the end of the
+ * file (for the kernels' clones); they never cross a call (see contact.h). */
+#pragma GCC diagnostic ignored "-Wpsabi"
+
 typedef struct SlabStat {
     double max_overlap;
     long max_grain;
@@ -19,6 +23,30 @@ typedef struct SlabStat {
     char pad[40]; /* one cache line per slab */
 } SlabStat;
 
+/* The chunk kernels, one per variant, each compiled for AVX2 and for the
+ * baseline ISA (picked at load time). Both clones give the same bits: the
+ * lanes do IEEE add, mul, div and sqrt in the order of gr_contact, and the
+ * build forbids contraction into FMA. nl is rounded up to whole vectors, the
+ * gather having padded the chunk. */
+#define GR_CHUNK_KERNEL(name, rot, mono)                                                           \
+    __attribute__((noinline, target_clones("avx2", "default"))) static void name(                  \
+        GrContactChunk *restrict c, int nl, double rstar, double mstar, double dt)                 \
+    {                                                                                              \
+        for (int l = 0; l < nl; l += GR_VW)                                                        \
+            gr_contact_block(c, l, rot, mono, rstar, mstar, dt);                                   \
+    }
+GR_CHUNK_KERNEL(chunk_rot_mono, 1, 1)
+GR_CHUNK_KERNEL(chunk_rot_poly, 1, 0)
+GR_CHUNK_KERNEL(chunk_nrm_mono, 0, 1)
+GR_CHUNK_KERNEL(chunk_nrm_poly, 0, 0)
+
+/* Two passes per slab. A walks the slab's pairs, keeps those in contact in
+ * the slab's range of the contact buffer and clears the histories of the
+ * others. B works through the buffer in chunks: gather into SoA, the
+ * vectorised law, then a serial scatter in buffer (= pair) order. The
+ * scatter sums the forces on i in a running total added to frc[i] when i
+ * changes, and subtracts those on j at once, exactly as a single loop over
+ * the pairs would: the sums, and so the bits, do not depend on the chunking. */
 static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k, const int rot,
                                                               const int vir, SlabStat *st)
 {
@@ -34,86 +62,155 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
     const int mono = sim->mono;
     const double mono_rstar = sim->mono_rstar, mono_mstar = sim->mono_mstar;
     double maxov = 0.0;
-    long maxg = -1, ncont = 0;
+    long maxg = -1;
 
-    for (long i = nb->slab_start[k]; i < nb->slab_start[k + 1]; i++) {
+    /* pass A: which pairs touch */
+    const int32_t i0 = nb->slab_start[k], i1 = nb->slab_start[k + 1];
+    GrContactRef *cont = nb->cont + nb->start[i0];
+    long nc = 0;
+    for (int32_t i = i0; i < i1; i++) {
         const GrV4 pi = pos[i];
-        const GrV4 vi = vel[i];
-        double fi[4] = {0, 0, 0, 0}, ti[3] = {0, 0, 0};
-        const int mi = mat[i];
-        double wi[3] = {0, 0, 0};
-        if (rot) {
-            wi[0] = omg[i].x;
-            wi[1] = omg[i].y;
-            wi[2] = omg[i].z;
-        }
         for (int32_t p = nb->start[i]; p < nb->start[i + 1]; p++) {
             const int32_t j = nb->j[p];
             const GrV4 pj = pos[j];
             double dx = pi.x - pj.x, dy = pi.y - pj.y, dz = pi.z - pj.z;
             double d2 = dx * dx + dy * dy + dz * dz;
             double rsum = pi.w + pj.w;
-            double *xi = rot ? &nb->xi[3 * (long)p] : NULL;
-            if (d2 >= rsum * rsum) {
-                if (rot && (xi[0] != 0.0 || xi[1] != 0.0 || xi[2] != 0.0))
-                    xi[0] = xi[1] = xi[2] = 0.0;
-                continue;
-            }
-            double dist = sqrt(d2);
-            double inv = 1.0 / dist;
-            double n[3] = {dx * inv, dy * inv, dz * inv};
-            double delta = rsum - dist;
-            if (delta > maxov) {
-                maxov = delta;
-                maxg = i;
-            }
-            ncont++;
-            const GrV4 vj = vel[j];
-            double vr[3] = {vi.x - vj.x, vi.y - vj.y, vi.z - vj.z};
-            double rstar, mstar;
-            if (mono) { /* one size and density: no divisions */
-                rstar = mono_rstar;
-                mstar = mono_mstar;
-            } else {
-                rstar = pi.w * pj.w / rsum;
-                mstar = 1.0 / (vi.w + vj.w);
-            }
-            double ci = pi.w - 0.5 * delta, cj = pj.w - 0.5 * delta;
-            GrContactOut o;
-            const GrPairCoef *c = &sim->coef[mi][mat[j]];
+            int touch = d2 < rsum * rsum;
+            /* written always, kept when touching: no branch to mispredict */
+            cont[nc] = (GrContactRef){i, j, p};
+            nc += touch;
             if (rot) {
-                double wj[3] = {omg[j].x, omg[j].y, omg[j].z};
-                gr_contact(c, rstar, mstar, delta, n, vr, ci, cj, wi, wj, xi, dt, &o);
-                ti[0] += o.ti[0];
-                ti[1] += o.ti[1];
-                ti[2] += o.ti[2];
-                trq[j].x += o.tj[0];
-                trq[j].y += o.tj[1];
-                trq[j].z += o.tj[2];
-            } else {
-                gr_contact(c, rstar, mstar, delta, n, vr, ci, cj, NULL, NULL, NULL, dt, &o);
+                /* the history of a pair not in contact is cleared, that of a
+                 * contact kept (pass B updates it): by a mask rather than a
+                 * branch, since touching or not is a coin toss per pair and
+                 * a mispredicted branch costs more than three stores */
+                const uint64_t keep = (uint64_t)0 - (uint64_t)touch;
+                double *xi = &nb->xi[3 * (long)p];
+                for (int c = 0; c < 3; c++) {
+                    uint64_t u;
+                    memcpy(&u, &xi[c], sizeof u);
+                    u &= keep;
+                    memcpy(&xi[c], &u, sizeof u);
+                }
             }
-            fi[0] += o.f[0];
-            fi[1] += o.f[1];
-            fi[2] += o.f[2];
-            frc[j].x -= o.f[0];
-            frc[j].y -= o.f[1];
-            frc[j].z -= o.f[2];
-            if (vir) {
-                fi[3] += ci * o.fn;
-                frc[j].w += cj * o.fn;
-            }
-        }
-        frc[i].x += fi[0];
-        frc[i].y += fi[1];
-        frc[i].z += fi[2];
-        frc[i].w += fi[3];
-        if (rot) {
-            trq[i].x += ti[0];
-            trq[i].y += ti[1];
-            trq[i].z += ti[2];
         }
     }
+
+    /* pass B: the law in chunks, scattered in order */
+    GrContactChunk ch;
+    int32_t cur = -1;
+    double fi[4] = {0, 0, 0, 0}, ti[3] = {0, 0, 0};
+    for (long b = 0; b < nc; b += GR_CHUNK) {
+        const int nl = nc - b < GR_CHUNK ? (int)(nc - b) : GR_CHUNK;
+        const GrContactRef *e = cont + b;
+        for (int l = 0; l < nl; l++) {
+            const int32_t i = e[l].i, j = e[l].j;
+            const GrV4 pi = pos[i], pj = pos[j];
+            const GrV4 vi = vel[i], vj = vel[j];
+            ch.dx[l] = pi.x - pj.x;
+            ch.dy[l] = pi.y - pj.y;
+            ch.dz[l] = pi.z - pj.z;
+            ch.ri[l] = pi.w;
+            ch.rj[l] = pj.w;
+            ch.vx[l] = vi.x - vj.x;
+            ch.vy[l] = vi.y - vj.y;
+            ch.vz[l] = vi.z - vj.z;
+            ch.imi[l] = vi.w;
+            ch.imj[l] = vj.w;
+            const GrPairCoef *c = &sim->coef[mat[i]][mat[j]];
+            ch.ystar[l] = c->ystar;
+            ch.gnf[l] = c->gn_fac;
+            if (rot) {
+                ch.gstar[l] = c->gstar;
+                ch.mu[l] = c->mu;
+                ch.gtf[l] = c->gt_fac;
+                ch.wix[l] = omg[i].x;
+                ch.wiy[l] = omg[i].y;
+                ch.wiz[l] = omg[i].z;
+                ch.wjx[l] = omg[j].x;
+                ch.wjy[l] = omg[j].y;
+                ch.wjz[l] = omg[j].z;
+                const double *xi = &nb->xi[3 * (long)e[l].p];
+                ch.xix[l] = xi[0];
+                ch.xiy[l] = xi[1];
+                ch.xiz[l] = xi[2];
+            }
+        }
+        /* pad to whole vectors with copies of lane 0: finite, in contact,
+         * and never scattered */
+        const int nv = (nl + GR_VW - 1) / GR_VW * GR_VW;
+        for (int l = nl; l < nv; l++) {
+#define GR_PAD(f) ch.f[l] = ch.f[0];
+            GR_CHUNK_INPUTS(GR_PAD)
+#undef GR_PAD
+        }
+        if (rot && mono)
+            chunk_rot_mono(&ch, nv, mono_rstar, mono_mstar, dt);
+        else if (rot)
+            chunk_rot_poly(&ch, nv, 0.0, 0.0, dt);
+        else if (mono)
+            chunk_nrm_mono(&ch, nv, mono_rstar, mono_mstar, dt);
+        else
+            chunk_nrm_poly(&ch, nv, 0.0, 0.0, dt);
+        for (int l = 0; l < nl; l++) {
+            const int32_t i = e[l].i, j = e[l].j;
+            if (i != cur) {
+                if (cur >= 0) {
+                    frc[cur].x += fi[0];
+                    frc[cur].y += fi[1];
+                    frc[cur].z += fi[2];
+                    frc[cur].w += fi[3];
+                    if (rot) {
+                        trq[cur].x += ti[0];
+                        trq[cur].y += ti[1];
+                        trq[cur].z += ti[2];
+                    }
+                }
+                cur = i;
+                fi[0] = fi[1] = fi[2] = fi[3] = 0.0;
+                ti[0] = ti[1] = ti[2] = 0.0;
+            }
+            if (ch.delta[l] > maxov) {
+                maxov = ch.delta[l];
+                maxg = i;
+            }
+            fi[0] += ch.fx[l];
+            fi[1] += ch.fy[l];
+            fi[2] += ch.fz[l];
+            frc[j].x -= ch.fx[l];
+            frc[j].y -= ch.fy[l];
+            frc[j].z -= ch.fz[l];
+            if (vir) {
+                fi[3] += ch.ci[l] * ch.fn[l];
+                frc[j].w += ch.cj[l] * ch.fn[l];
+            }
+            if (rot) {
+                double *xi = &nb->xi[3 * (long)e[l].p];
+                xi[0] = ch.xix[l];
+                xi[1] = ch.xiy[l];
+                xi[2] = ch.xiz[l];
+                ti[0] += ch.tix[l];
+                ti[1] += ch.tiy[l];
+                ti[2] += ch.tiz[l];
+                trq[j].x += ch.tjx[l];
+                trq[j].y += ch.tjy[l];
+                trq[j].z += ch.tjz[l];
+            }
+        }
+    }
+    if (cur >= 0) {
+        frc[cur].x += fi[0];
+        frc[cur].y += fi[1];
+        frc[cur].z += fi[2];
+        frc[cur].w += fi[3];
+        if (rot) {
+            trq[cur].x += ti[0];
+            trq[cur].y += ti[1];
+            trq[cur].z += ti[2];
+        }
+    }
+    const long ncont = nc;
 
     /* wall contacts of this slab's grains */
     for (long h = nb->slab_hit_start[k]; h < nb->slab_hit_start[k + 1]; h++) {

@@ -35,6 +35,7 @@ void gr_neigh_free(GrNeigh *nb)
     free(nb->start);
     free(nb->j);
     free(nb->xi);
+    free(nb->cont);
     free(nb->cell_start);
     free(nb->hits);
     free(nb->carry);
@@ -307,7 +308,12 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
         double *xi = realloc(nb->xi, (size_t)ncap * 3 * sizeof *xi);
         if (xi)
             nb->xi = xi;
-        if (!j || !xi)
+        /* the force pass's contact buffer grows here, with the list, never in
+         * the time loop */
+        GrContactRef *cont = realloc(nb->cont, (size_t)ncap * sizeof *cont);
+        if (cont)
+            nb->cont = cont;
+        if (!j || !xi || !cont)
             return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld neighbour pairs", np);
         nb->cap = ncap;
     }

@@ -57,6 +57,14 @@ typedef struct GrCarry {
     double xi[3];
 } GrCarry;
 
+/* A grain-grain pair found in contact by the force pass: grains i < j and the
+ * pair's index p in the neighbour list (for its history). Each slab writes
+ * its contacts into its own range of GrNeigh.cont (the range of its pairs),
+ * so the buffer needs no more room than the list and no locking. */
+typedef struct GrContactRef {
+    int32_t i, j, p;
+} GrContactRef;
+
 /* One grain near one wall. Sorted by grain index (then wall). */
 typedef struct GrWallHit {
     int32_t grain;
@@ -69,7 +77,8 @@ typedef struct GrNeigh {
     /* half list in CSR form: pairs (i, j > i) */
     int32_t *start; /* n + 1 */
     int32_t *j;
-    double *xi; /* 3 per pair */
+    double *xi;         /* 3 per pair */
+    GrContactRef *cont; /* the force pass's contact buffer: room for every pair */
     long npairs, cap;
     long start_cap;
     long nlist_grains; /* grains present when the list was built */
