@@ -136,8 +136,9 @@ typedef long long GrVl __attribute__((vector_size(GR_VW * sizeof(double))));
 #define GR_CHUNK_INPUTS(X)                                                                         \
     X(dx)                                                                                          \
     X(dy)                                                                                          \
-    X(dz) X(ri) X(rj) X(vx) X(vy) X(vz) X(imi) X(imj) X(wix) X(wiy) X(wiz) X(wjx) X(wjy) X(wjz)    \
-        X(xix) X(xiy) X(xiz) X(ystar) X(gstar) X(mu) X(gnf) X(gtf)
+    X(dz)                                                                                          \
+    X(ri) X(rj) X(vx) X(vy) X(vz) X(imi) X(imj) X(wix) X(wiy) X(wiz) X(wjx) X(wjy) X(wjz) X(xix)   \
+        X(xiy) X(xiz) X(ystar) X(gstar) X(mu) X(gnf) X(gtf)
 #define GR_CHUNK_OUTPUTS(X)                                                                        \
     X(fx) X(fy) X(fz) X(fn) X(tix) X(tiy) X(tiz) X(tjx) X(tjy) X(tjz) X(delta) X(ci) X(cj)
 #define GR_CHUNK_FIELD(f) _Alignas(32) double f[GR_CHUNK];
@@ -187,14 +188,16 @@ static inline __attribute__((always_inline)) GrVd gr_vsqrt(GrVd a)
 }
 
 /* Lanes l .. l + GR_VW - 1 of a chunk: rot with rotation and friction (else
- * normal force only), mono with the constants R* = rstar_c, m* = mstar_c. */
-static inline __attribute__((always_inline)) void gr_contact_block(GrContactChunk *restrict c,
-                                                                   int l, const int rot,
-                                                                   const int mono, double rstar_c,
-                                                                   double mstar_c, double dt)
+ * normal force only), mono with the constants R* = rstar_c, m* = mstar_c, uc
+ * the coefficients of every pair when the grains are of one material (then
+ * the chunk's coefficient rows are not filled), else NULL. */
+static inline __attribute__((always_inline)) void
+gr_contact_block(GrContactChunk *restrict c, int l, const GrPairCoef *uc, const int rot,
+                 const int mono, double rstar_c, double mstar_c, double dt)
 {
 #define LD(f) gr_vload(&c->f[l])
 #define ST(f, v) gr_vstore(&c->f[l], (v))
+#define CF(f, field) (uc ? (GrVd){0} + uc->field : LD(f))
     GrVd dx = LD(dx), dy = LD(dy), dz = LD(dz);
     GrVd ri = LD(ri), rj = LD(rj);
     GrVd d2 = dx * dx + dy * dy + dz * dz;
@@ -214,9 +217,9 @@ static inline __attribute__((always_inline)) void gr_contact_block(GrContactChun
     GrVd ci = ri - 0.5 * delta, cj = rj - 0.5 * delta;
     GrVd vr0 = LD(vx), vr1 = LD(vy), vr2 = LD(vz);
     GrVd srd = gr_vsqrt(rstar * delta);
-    GrVd kn = (4.0 / 3.0) * LD(ystar) * srd;
+    GrVd kn = (4.0 / 3.0) * CF(ystar, ystar) * srd;
     GrVd q = gr_vsqrt(mstar * srd);
-    GrVd gn = LD(gnf) * q;
+    GrVd gn = CF(gnf, gn_fac) * q;
     GrVd vn = vr0 * n0 + vr1 * n1 + vr2 * n2;
     GrVd fn = kn * delta - gn * vn;
     GrVd f0 = fn * n0, f1 = fn * n1, f2 = fn * n2;
@@ -250,16 +253,16 @@ static inline __attribute__((always_inline)) void gr_contact_block(GrContactChun
     x0 -= xn * n0;
     x1 -= xn * n1;
     x2 -= xn * n2;
-    GrVd kt = 8.0 * LD(gstar) * srd;
+    GrVd kt = 8.0 * CF(gstar, gstar) * srd;
     GrVd ft0 = -kt * x0, ft1 = -kt * x1, ft2_ = -kt * x2;
     GrVd ft2 = ft0 * ft0 + ft1 * ft1 + ft2_ * ft2_;
-    GrVd fmax = LD(mu) * gr_vabs(fn);
+    GrVd fmax = CF(mu, mu) * gr_vabs(fn);
     GrVl slide = (GrVl)(ft2 > fmax * fmax);
     /* both branches, then a blend; when sliding ft2 > 0, and the 1.0 only
      * keeps the unused lanes finite */
     GrVd s = fmax / gr_vsqrt(gr_vsel(slide, ft2, (GrVd){0} + 1.0));
     GrVd fs0 = ft0 * s, fs1 = ft1 * s, fs2 = ft2_ * s;
-    GrVd gt = LD(gtf) * q;
+    GrVd gt = CF(gtf, gt_fac) * q;
     GrVd fk0 = ft0 - gt * vtr0, fk1 = ft1 - gt * vtr1, fk2 = ft2_ - gt * vtr2;
     ft0 = gr_vsel(slide, fs0, fk0);
     ft1 = gr_vsel(slide, fs1, fk1);
@@ -279,6 +282,7 @@ static inline __attribute__((always_inline)) void gr_contact_block(GrContactChun
     ST(tjz, -cj * nxf2);
 #undef LD
 #undef ST
+#undef CF
 }
 
 #pragma GCC diagnostic pop

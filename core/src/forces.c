@@ -16,6 +16,16 @@
  * file (for the kernels' clones); they never cross a call (see contact.h). */
 #pragma GCC diagnostic ignored "-Wpsabi"
 
+/* x where the mask is set, +0.0 where it is clear: a select on bits */
+static inline double keep_bits(double x, uint64_t mask)
+{
+    uint64_t u;
+    memcpy(&u, &x, sizeof u);
+    u &= mask;
+    memcpy(&x, &u, sizeof x);
+    return x;
+}
+
 typedef struct SlabStat {
     double max_overlap;
     long max_grain;
@@ -30,10 +40,11 @@ typedef struct SlabStat {
  * gather having padded the chunk. */
 #define GR_CHUNK_KERNEL(name, rot, mono)                                                           \
     __attribute__((noinline, target_clones("avx2", "default"))) static void name(                  \
-        GrContactChunk *restrict c, int nl, double rstar, double mstar, double dt)                 \
+        GrContactChunk *restrict c, int nl, const GrPairCoef *uc, double rstar, double mstar,      \
+        double dt)                                                                                 \
     {                                                                                              \
         for (int l = 0; l < nl; l += GR_VW)                                                        \
-            gr_contact_block(c, l, rot, mono, rstar, mstar, dt);                                   \
+            gr_contact_block(c, l, uc, rot, mono, rstar, mstar, dt);                               \
     }
 GR_CHUNK_KERNEL(chunk_rot_mono, 1, 1)
 GR_CHUNK_KERNEL(chunk_rot_poly, 1, 0)
@@ -87,19 +98,17 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
                  * a mispredicted branch costs more than three stores */
                 const uint64_t keep = (uint64_t)0 - (uint64_t)touch;
                 double *xi = &nb->xi[3 * (long)p];
-                for (int c = 0; c < 3; c++) {
-                    uint64_t u;
-                    memcpy(&u, &xi[c], sizeof u);
-                    u &= keep;
-                    memcpy(&xi[c], &u, sizeof u);
-                }
+                xi[0] = keep_bits(xi[0], keep);
+                xi[1] = keep_bits(xi[1], keep);
+                xi[2] = keep_bits(xi[2], keep);
             }
         }
     }
 
     /* pass B: the law in chunks, scattered in order */
     GrContactChunk ch;
-    int32_t cur = -1;
+    const GrPairCoef *uc = nb->one_mat >= 0 ? &sim->coef[nb->one_mat][nb->one_mat] : NULL;
+    int32_t prev = -1;
     double fi[4] = {0, 0, 0, 0}, ti[3] = {0, 0, 0};
     for (long b = 0; b < nc; b += GR_CHUNK) {
         const int nl = nc - b < GR_CHUNK ? (int)(nc - b) : GR_CHUNK;
@@ -118,13 +127,15 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
             ch.vz[l] = vi.z - vj.z;
             ch.imi[l] = vi.w;
             ch.imj[l] = vj.w;
-            const GrPairCoef *c = &sim->coef[mat[i]][mat[j]];
-            ch.ystar[l] = c->ystar;
-            ch.gnf[l] = c->gn_fac;
-            if (rot) {
+            if (!uc) {
+                const GrPairCoef *c = &sim->coef[mat[i]][mat[j]];
+                ch.ystar[l] = c->ystar;
+                ch.gnf[l] = c->gn_fac;
                 ch.gstar[l] = c->gstar;
                 ch.mu[l] = c->mu;
                 ch.gtf[l] = c->gt_fac;
+            }
+            if (rot) {
                 ch.wix[l] = omg[i].x;
                 ch.wiy[l] = omg[i].y;
                 ch.wiz[l] = omg[i].z;
@@ -146,43 +157,41 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
 #undef GR_PAD
         }
         if (rot && mono)
-            chunk_rot_mono(&ch, nv, mono_rstar, mono_mstar, dt);
+            chunk_rot_mono(&ch, nv, uc, mono_rstar, mono_mstar, dt);
         else if (rot)
-            chunk_rot_poly(&ch, nv, 0.0, 0.0, dt);
+            chunk_rot_poly(&ch, nv, uc, 0.0, 0.0, dt);
         else if (mono)
-            chunk_nrm_mono(&ch, nv, mono_rstar, mono_mstar, dt);
+            chunk_nrm_mono(&ch, nv, uc, mono_rstar, mono_mstar, dt);
         else
-            chunk_nrm_poly(&ch, nv, 0.0, 0.0, dt);
+            chunk_nrm_poly(&ch, nv, uc, 0.0, 0.0, dt);
+        /* The force on i is summed from 0.0 over its contacts and added to
+         * frc[i] after the last one, as one loop over the pairs would; the
+         * first and last contacts of i are found by masks, not branches (the
+         * number of contacts per grain is irregular), and before the last one
+         * +0.0 is added, which changes nothing (frc never holds -0.0). */
         for (int l = 0; l < nl; l++) {
             const int32_t i = e[l].i, j = e[l].j;
-            if (i != cur) {
-                if (cur >= 0) {
-                    frc[cur].x += fi[0];
-                    frc[cur].y += fi[1];
-                    frc[cur].z += fi[2];
-                    frc[cur].w += fi[3];
-                    if (rot) {
-                        trq[cur].x += ti[0];
-                        trq[cur].y += ti[1];
-                        trq[cur].z += ti[2];
-                    }
-                }
-                cur = i;
-                fi[0] = fi[1] = fi[2] = fi[3] = 0.0;
-                ti[0] = ti[1] = ti[2] = 0.0;
-            }
+            const long g = b + l;
+            const long gn = g + 1 < nc ? g + 1 : g;
+            const uint64_t first = (uint64_t)0 - (uint64_t)(i != prev);
+            const uint64_t last = (uint64_t)0 - (uint64_t)((g + 1 == nc) | (cont[gn].i != i));
+            prev = i;
             if (ch.delta[l] > maxov) {
                 maxov = ch.delta[l];
                 maxg = i;
             }
-            fi[0] += ch.fx[l];
-            fi[1] += ch.fy[l];
-            fi[2] += ch.fz[l];
+            fi[0] = keep_bits(fi[0], ~first) + ch.fx[l];
+            fi[1] = keep_bits(fi[1], ~first) + ch.fy[l];
+            fi[2] = keep_bits(fi[2], ~first) + ch.fz[l];
+            frc[i].x += keep_bits(fi[0], last);
+            frc[i].y += keep_bits(fi[1], last);
+            frc[i].z += keep_bits(fi[2], last);
             frc[j].x -= ch.fx[l];
             frc[j].y -= ch.fy[l];
             frc[j].z -= ch.fz[l];
             if (vir) {
-                fi[3] += ch.ci[l] * ch.fn[l];
+                fi[3] = keep_bits(fi[3], ~first) + ch.ci[l] * ch.fn[l];
+                frc[i].w += keep_bits(fi[3], last);
                 frc[j].w += ch.cj[l] * ch.fn[l];
             }
             if (rot) {
@@ -190,24 +199,16 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
                 xi[0] = ch.xix[l];
                 xi[1] = ch.xiy[l];
                 xi[2] = ch.xiz[l];
-                ti[0] += ch.tix[l];
-                ti[1] += ch.tiy[l];
-                ti[2] += ch.tiz[l];
+                ti[0] = keep_bits(ti[0], ~first) + ch.tix[l];
+                ti[1] = keep_bits(ti[1], ~first) + ch.tiy[l];
+                ti[2] = keep_bits(ti[2], ~first) + ch.tiz[l];
+                trq[i].x += keep_bits(ti[0], last);
+                trq[i].y += keep_bits(ti[1], last);
+                trq[i].z += keep_bits(ti[2], last);
                 trq[j].x += ch.tjx[l];
                 trq[j].y += ch.tjy[l];
                 trq[j].z += ch.tjz[l];
             }
-        }
-    }
-    if (cur >= 0) {
-        frc[cur].x += fi[0];
-        frc[cur].y += fi[1];
-        frc[cur].z += fi[2];
-        frc[cur].w += fi[3];
-        if (rot) {
-            trq[cur].x += ti[0];
-            trq[cur].y += ti[1];
-            trq[cur].z += ti[2];
         }
     }
     const long ncont = nc;

@@ -324,6 +324,11 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
         memset(nb->xi, 0, (size_t)np * 3 * sizeof *nb->xi);
     nb->npairs = np;
     nb->nlist_grains = n;
+    /* one material: the force pass takes the pair coefficients as constants */
+    nb->one_mat = n > 0 ? sim->s.mat[0] : -1;
+    for (long i = 1; i < n && nb->one_mat >= 0; i++)
+        if (sim->s.mat[i] != nb->one_mat)
+            nb->one_mat = -1;
 
     /* carried histories: map to the new order, find the pair by bisection */
     const int32_t *inv = nb->inverse;

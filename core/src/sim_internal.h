@@ -82,6 +82,7 @@ typedef struct GrNeigh {
     long npairs, cap;
     long start_cap;
     long nlist_grains; /* grains present when the list was built */
+    int one_mat;       /* the material of every grain in the list, -1 mixed */
     /* cells */
     double cell; /* cell edge (m) */
     double lo[3];
