@@ -4,6 +4,9 @@
  * tangential spring with history, Coulomb truncation comparing the elastic
  * tangential force with the total normal force, no damping while sliding).
  *
+ * gr_contact is the scalar form (walls); gr_contact_block the same law for
+ * GR_VW grain-grain contacts at once, on a chunk gathered by forces.c.
+ *
  * Choices, on purpose:
  * - F_n may go negative at the very end of a contact (LIGGGHTS' default,
  *   limitForce off): then the restitution equals the input e for every speed.
@@ -129,22 +132,22 @@ static inline void gr_contact(const GrPairCoef *c, double rstar, double mstar, d
 typedef double GrVd __attribute__((vector_size(GR_VW * sizeof(double))));
 typedef long long GrVl __attribute__((vector_size(GR_VW * sizeof(double))));
 
-/* the inputs, listed once for the padding of a partial chunk:
- * d = x_i - x_j, radii, v_r = v_i - v_j, inverse masses (unused when R* and
- * m* are constants), angular velocities, history (updated in place), pair
- * coefficients */
-#define GR_CHUNK_INPUTS(X)                                                                         \
-    X(dx)                                                                                          \
-    X(dy)                                                                                          \
-    X(dz)                                                                                          \
-    X(ri) X(rj) X(vx) X(vy) X(vz) X(imi) X(imj) X(wix) X(wiy) X(wiz) X(wjx) X(wjy) X(wjz) X(xix)   \
-        X(xiy) X(xiz) X(ystar) X(gstar) X(mu) X(gnf) X(gtf)
+/* The inputs, in three groups listed once for the padding of a partial
+ * chunk: d = x_i - x_j, radii, v_r = v_i - v_j, inverse masses (unused when
+ * R* and m* are constants); the pair coefficients (not filled for a list of
+ * one material); angular velocities and history (updated in place), only with
+ * rotation. */
+#define GR_CHUNK_GEOM(X) X(dx) X(dy) X(dz) X(ri) X(rj) X(vx) X(vy) X(vz) X(imi) X(imj)
+#define GR_CHUNK_COEF(X) X(ystar) X(gstar) X(mu) X(gnf) X(gtf)
+#define GR_CHUNK_ROT(X) X(wix) X(wiy) X(wiz) X(wjx) X(wjy) X(wjz) X(xix) X(xiy) X(xiz)
 #define GR_CHUNK_OUTPUTS(X)                                                                        \
     X(fx) X(fy) X(fz) X(fn) X(tix) X(tiy) X(tiz) X(tjx) X(tjy) X(tjz) X(delta) X(ci) X(cj)
 #define GR_CHUNK_FIELD(f) _Alignas(32) double f[GR_CHUNK];
 
 typedef struct GrContactChunk {
-    GR_CHUNK_INPUTS(GR_CHUNK_FIELD)
+    GR_CHUNK_GEOM(GR_CHUNK_FIELD)
+    GR_CHUNK_COEF(GR_CHUNK_FIELD)
+    GR_CHUNK_ROT(GR_CHUNK_FIELD)
     /* out: force on i, normal force, torques, overlap, lever arms */
     GR_CHUNK_OUTPUTS(GR_CHUNK_FIELD)
 } GrContactChunk;

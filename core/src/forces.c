@@ -3,9 +3,12 @@
  * Even slabs run in parallel, then odd ones (see sim_internal.h): no atomics,
  * no per-thread force copies, and the order of every sum is fixed by the
  * grains alone, so the result is the same for any thread count. A slab also
- * does the wall contacts of its own grains. The loop is instantiated twice:
- * with rotation and friction, and frictionless (normal forces only, no
- * history, no torques), so a scene that needs no rotation pays for none. */
+ * does the wall contacts of its own grains. Grain-grain pairs take two passes:
+ * find the contacts, then the contact law on chunks of them in vector lanes
+ * (contact.h), with sums in the order of a plain loop over the pairs. The
+ * loop is instantiated twice: with rotation and friction, and frictionless
+ * (normal forces only, no history, no torques), so a scene that needs no
+ * rotation pays for none. */
 #include <math.h>
 #include <string.h>
 
@@ -153,7 +156,13 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
         const int nv = (nl + GR_VW - 1) / GR_VW * GR_VW;
         for (int l = nl; l < nv; l++) {
 #define GR_PAD(f) ch.f[l] = ch.f[0];
-            GR_CHUNK_INPUTS(GR_PAD)
+            GR_CHUNK_GEOM(GR_PAD)
+            if (!uc) {
+                GR_CHUNK_COEF(GR_PAD)
+            }
+            if (rot) {
+                GR_CHUNK_ROT(GR_PAD)
+            }
 #undef GR_PAD
         }
         if (rot && mono)
