@@ -82,29 +82,29 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
     const int32_t i0 = nb->slab_start[k], i1 = nb->slab_start[k + 1];
     GrContactRef *cont = nb->cont + nb->start[i0];
     long nc = 0;
-    for (int32_t i = i0; i < i1; i++) {
-        const GrV4 pi = pos[i];
-        for (int32_t p = nb->start[i]; p < nb->start[i + 1]; p++) {
-            const int32_t j = nb->j[p];
-            const GrV4 pj = pos[j];
-            double dx = pi.x - pj.x, dy = pi.y - pj.y, dz = pi.z - pj.z;
-            double d2 = dx * dx + dy * dy + dz * dz;
-            double rsum = pi.w + pj.w;
-            int touch = d2 < rsum * rsum;
-            /* written always, kept when touching: no branch to mispredict */
-            cont[nc] = (GrContactRef){i, j, p};
-            nc += touch;
-            if (rot) {
-                /* the history of a pair not in contact is cleared, that of a
-                 * contact kept (pass B updates it): by a mask rather than a
-                 * branch, since touching or not is a coin toss per pair and
-                 * a mispredicted branch costs more than three stores */
-                const uint64_t keep = (uint64_t)0 - (uint64_t)touch;
-                double *xi = &nb->xi[3 * (long)p];
-                xi[0] = keep_bits(xi[0], keep);
-                xi[1] = keep_bits(xi[1], keep);
-                xi[2] = keep_bits(xi[2], keep);
-            }
+    /* one flat loop over the slab's pairs: a loop per grain would end in a
+     * mispredicted branch at almost every grain (2 to 6 pairs each) */
+    const int32_t p0 = nb->start[i0], p1 = nb->start[i1];
+    for (int32_t p = p0; p < p1; p++) {
+        const int32_t i = nb->pi[p], j = nb->j[p];
+        const GrV4 pi = pos[i], pj = pos[j];
+        double dx = pi.x - pj.x, dy = pi.y - pj.y, dz = pi.z - pj.z;
+        double d2 = dx * dx + dy * dy + dz * dz;
+        double rsum = pi.w + pj.w;
+        int touch = d2 < rsum * rsum;
+        /* written always, kept when touching: no branch to mispredict */
+        cont[nc] = (GrContactRef){i, j, p};
+        nc += touch;
+        if (rot) {
+            /* the history of a pair not in contact is cleared, that of a
+             * contact kept (pass B updates it): by a mask rather than a
+             * branch, since touching or not is a coin toss per pair and a
+             * mispredicted branch costs more than three stores */
+            const uint64_t keep = (uint64_t)0 - (uint64_t)touch;
+            double *xi = &nb->xi[3 * (long)p];
+            xi[0] = keep_bits(xi[0], keep);
+            xi[1] = keep_bits(xi[1], keep);
+            xi[2] = keep_bits(xi[2], keep);
         }
     }
 

@@ -35,6 +35,7 @@ void gr_neigh_free(GrNeigh *nb)
     free(nb->start);
     free(nb->j);
     free(nb->xi);
+    free(nb->pi);
     free(nb->cont);
     free(nb->cell_start);
     free(nb->hits);
@@ -313,13 +314,19 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
         GrContactRef *cont = realloc(nb->cont, (size_t)ncap * sizeof *cont);
         if (cont)
             nb->cont = cont;
-        if (!j || !xi || !cont)
+        int32_t *pi = realloc(nb->pi, (size_t)ncap * sizeof *pi);
+        if (pi)
+            nb->pi = pi;
+        if (!j || !xi || !cont || !pi)
             return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld neighbour pairs", np);
         nb->cap = ncap;
     }
 #pragma omp parallel for schedule(dynamic, 512) num_threads(nt) if (n > 8192)
-    for (long i = 0; i < n; i++)
+    for (long i = 0; i < n; i++) {
         scan_pairs(sim, i, nb->j + nb->start[i]);
+        for (int32_t p = nb->start[i]; p < nb->start[i + 1]; p++)
+            nb->pi[p] = (int32_t)i;
+    }
     if (np > 0)
         memset(nb->xi, 0, (size_t)np * 3 * sizeof *nb->xi);
     nb->npairs = np;

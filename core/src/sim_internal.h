@@ -78,6 +78,7 @@ typedef struct GrNeigh {
     int32_t *start; /* n + 1 */
     int32_t *j;
     double *xi;         /* 3 per pair */
+    int32_t *pi;        /* i of each pair: the force pass walks the pairs flat */
     GrContactRef *cont; /* the force pass's contact buffer: room for every pair */
     long npairs, cap;
     long start_cap;
