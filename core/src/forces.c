@@ -81,12 +81,16 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
     /* pass A: which pairs touch */
     const int32_t i0 = nb->slab_start[k], i1 = nb->slab_start[k + 1];
     GrContactRef *cont = nb->cont + nb->start[i0];
+    /* the list's arrays in locals: stores through cont and xi could alias the
+     * pointers in *nb, which would otherwise be reloaded at every pair */
+    const int32_t *restrict pair_i = nb->pi, *restrict pair_j = nb->j;
+    double *restrict hist = nb->xi;
     long nc = 0;
     /* one flat loop over the slab's pairs: a loop per grain would end in a
      * mispredicted branch at almost every grain (2 to 6 pairs each) */
     const int32_t p0 = nb->start[i0], p1 = nb->start[i1];
     for (int32_t p = p0; p < p1; p++) {
-        const int32_t i = nb->pi[p], j = nb->j[p];
+        const int32_t i = pair_i[p], j = pair_j[p];
         const GrV4 pi = pos[i], pj = pos[j];
         double dx = pi.x - pj.x, dy = pi.y - pj.y, dz = pi.z - pj.z;
         double d2 = dx * dx + dy * dy + dz * dz;
@@ -101,7 +105,7 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
              * branch, since touching or not is a coin toss per pair and a
              * mispredicted branch costs more than three stores */
             const uint64_t keep = (uint64_t)0 - (uint64_t)touch;
-            double *xi = &nb->xi[3 * (long)p];
+            double *xi = &hist[3 * (long)p];
             xi[0] = keep_bits(xi[0], keep);
             xi[1] = keep_bits(xi[1], keep);
             xi[2] = keep_bits(xi[2], keep);
@@ -145,7 +149,7 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
                 ch.wjx[l] = omg[j].x;
                 ch.wjy[l] = omg[j].y;
                 ch.wjz[l] = omg[j].z;
-                const double *xi = &nb->xi[3 * (long)e[l].p];
+                const double *xi = &hist[3 * (long)e[l].p];
                 ch.xix[l] = xi[0];
                 ch.xiy[l] = xi[1];
                 ch.xiz[l] = xi[2];
@@ -204,7 +208,7 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
                 frc[j].w += ch.cj[l] * ch.fn[l];
             }
             if (rot) {
-                double *xi = &nb->xi[3 * (long)e[l].p];
+                double *xi = &hist[3 * (long)e[l].p];
                 xi[0] = ch.xix[l];
                 xi[1] = ch.xiy[l];
                 xi[2] = ch.xiz[l];
