@@ -35,6 +35,8 @@ void gr_neigh_free(GrNeigh *nb)
     free(nb->start);
     free(nb->j);
     free(nb->xi);
+    free(nb->pi);
+    free(nb->cont);
     free(nb->cell_start);
     free(nb->hits);
     free(nb->carry);
@@ -307,17 +309,33 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
         double *xi = realloc(nb->xi, (size_t)ncap * 3 * sizeof *xi);
         if (xi)
             nb->xi = xi;
-        if (!j || !xi)
+        /* the force pass's contact buffer grows here, with the list, never in
+         * the time loop */
+        GrContactRef *cont = realloc(nb->cont, (size_t)ncap * sizeof *cont);
+        if (cont)
+            nb->cont = cont;
+        int32_t *pi = realloc(nb->pi, (size_t)ncap * sizeof *pi);
+        if (pi)
+            nb->pi = pi;
+        if (!j || !xi || !cont || !pi)
             return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld neighbour pairs", np);
         nb->cap = ncap;
     }
 #pragma omp parallel for schedule(dynamic, 512) num_threads(nt) if (n > 8192)
-    for (long i = 0; i < n; i++)
+    for (long i = 0; i < n; i++) {
         scan_pairs(sim, i, nb->j + nb->start[i]);
+        for (int32_t p = nb->start[i]; p < nb->start[i + 1]; p++)
+            nb->pi[p] = (int32_t)i;
+    }
     if (np > 0)
         memset(nb->xi, 0, (size_t)np * 3 * sizeof *nb->xi);
     nb->npairs = np;
     nb->nlist_grains = n;
+    /* one material: the force pass takes the pair coefficients as constants */
+    nb->one_mat = n > 0 ? sim->s.mat[0] : -1;
+    for (long i = 1; i < n && nb->one_mat >= 0; i++)
+        if (sim->s.mat[i] != nb->one_mat)
+            nb->one_mat = -1;
 
     /* carried histories: map to the new order, find the pair by bisection */
     const int32_t *inv = nb->inverse;
