@@ -41,10 +41,16 @@ typedef struct SlabStat {
  * lanes do IEEE add, mul, div and sqrt in the order of gr_contact, and the
  * build forbids contraction into FMA. nl is rounded up to whole vectors, the
  * gather having padded the chunk. */
+#if defined(__clang__)
+/* clang refuses noinline beside target_clones (a multiversioned function is
+ * never inlined anyway) */
+#define GR_KERNEL_ATTRS __attribute__((target_clones("avx2", "default")))
+#else
+#define GR_KERNEL_ATTRS __attribute__((noinline, target_clones("avx2", "default")))
+#endif
 #define GR_CHUNK_KERNEL(name, rot, mono)                                                           \
-    __attribute__((noinline, target_clones("avx2", "default"))) static void name(                  \
-        GrContactChunk *restrict c, int nl, const GrPairCoef *uc, double rstar, double mstar,      \
-        double dt)                                                                                 \
+    GR_KERNEL_ATTRS static void name(GrContactChunk *restrict c, int nl, const GrPairCoef *uc,     \
+                                     double rstar, double mstar, double dt)                        \
     {                                                                                              \
         for (int l = 0; l < nl; l += GR_VW)                                                        \
             gr_contact_block(c, l, uc, rot, mono, rstar, mstar, dt);                               \
