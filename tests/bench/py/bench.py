@@ -51,10 +51,10 @@ def todo(args, part):
 
 def flow_numbers(t, in_silo, n_start, bulk):
     discharged = n_start - np.asarray(in_silo, float)
-    q = measure.steady_rate(t, discharged)
+    q = measure.steady_rate(t, discharged, total=n_start)
     qb = measure.beverloo_rate(bulk, D_ORIFICE, D, RHO)
-    return {"steady_rate": q, "beverloo_rate": qb, "q_over_qb": q / qb if qb else float("nan"),
-            "bulk_density": bulk}
+    return {"steady_rate": q, "steady_rate_of_final": measure.steady_rate(t, discharged),
+            "beverloo_rate": qb, "q_over_qb": q / qb if qb else float("nan"), "bulk_density": bulk}
 
 
 def profiles_from(frames, n_total):

@@ -13,14 +13,16 @@ BEVERLOO_K = 1.5
 G = 9.81
 
 
-def steady_rate(t, discharged, lo=0.2, hi=0.8):
+def steady_rate(t, discharged, lo=0.2, hi=0.8, total=None):
     """Least-squares slope of discharged(t) over the samples where discharged lies
-    between lo and hi times its final value (gr_flow_steady_rate)."""
+    between lo and hi times its final value (gr_flow_steady_rate), or times
+    `total` when given: the grains poured, the same for both codes whichever
+    way each decides that the residual heap has stopped trickling."""
     t = np.asarray(t, float)
     n = np.asarray(discharged, float)
     if len(n) < 3:
         return float("nan")
-    final = n[-1]
+    final = n[-1] if total is None else float(total)
     sel = (n >= lo * final) & (n <= hi * final)
     if sel.sum() < 3:
         return float("nan")

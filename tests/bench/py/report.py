@@ -181,14 +181,17 @@ def write(out, path):
 
     w.append("## Scaled silo: flow\n")
     w.append("Steady Q: least-squares slope of the discharged count between 20% and 80% of the "
-             "discharge. Q_B = C rho_b sqrt(g) (D - k d)^(5/2) / m with C = 0.58, k = 1.5 and "
+             "grains in the silo at the discharge's start (the same count for both codes, whatever "
+             "each takes for the end of the trickling residual heap); beside it the same between "
+             "20% and 80% of the final discharged count (Granary's /derived definition). Q_B = C rho_b sqrt(g) (D - k d)^(5/2) / m with C = 0.58, k = 1.5 and "
              "rho_b of the settled packing as Granary defines it (grain mass in the silo over "
              "pi Rs^2 times the column top); the core density (centres between 2 d and 80% "
              "of the column) is given beside it.\n")
     lf, gf = L.get("full", {}), G.get("full", {})
     w.append("| | LIGGGHTS | Granary |")
     w.append("|---|---|---|")
-    rows = [("steady Q (grains/s)", "steady_rate", "%.0f"), ("Q_B (grains/s)", "beverloo_rate", "%.0f"),
+    rows = [("steady Q (grains/s)", "steady_rate", "%.0f"),
+            ("steady Q, 20-80% of the final count (grains/s)", "steady_rate_of_final", "%.0f"), ("Q_B (grains/s)", "beverloo_rate", "%.0f"),
             ("Q / Q_B", "q_over_qb", "%.3f"), ("rho_b, column (kg/m3)", "bulk_density", "%.0f"),
             ("rho_b, core (kg/m3)", "core_bulk_density", "%.0f"),
             ("simulated discharge (s)", "simulated_s", "%.3f"), ("grains left", "grains_left", "%d")]
