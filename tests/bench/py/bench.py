@@ -184,19 +184,24 @@ def granary_silo(args, cli):
         # the fastest configuration measured (on a loaded machine 1 thread can beat 2)
         threads = max(timing.values(), key=lambda v: v["particle_steps_per_s"])["threads"]
         res["full"] = granary.run(cli, scene, full_h5, d, "full", threads, ["--packing", packing])
-    res["full"].update(granary_flow(full_h5))
+    res["full"].update(granary_flow(full_h5, packing))
     save(args.out, "granary_silo", res)
     return res
 
 
-def granary_flow(path):
+def granary_flow(path, settled=None):
     t, _, in_silo = granary.read_series(path)
     der = granary.read_derived(path)
     frames = list(granary.particle_frames(path))
-    step0, pos0, _, rad0 = frames[0]
-    # the engine's own bulk density is taken at the discharge's start with the same
-    # definition; the first particle frame may come a few thousand steps later
-    bulk = der.get("packing.bulk_density") or measure.column_bulk_density(pos0[:, 2], rad0, RS, RHO)
+    # densities of the settled packing by the same functions as LIGGGHTS': from the
+    # saved packing (the state file's /position and /radius) when there is one, else
+    # from the first particle frame (a few thousand steps into the discharge)
+    if settled and os.path.exists(settled):
+        with granary.open_h5(settled) as f:
+            pos0, rad0 = f["/position"][()], f["/radius"][()]
+    else:
+        _, pos0, _, rad0 = frames[0]
+    bulk = measure.column_bulk_density(pos0[:, 2], rad0, RS, RHO)
     out = flow_numbers(t, in_silo, in_silo[0], bulk)
     out["core_bulk_density"] = measure.core_bulk_density(pos0[:, 2], rad0, RS, RHO, D)
     out["engine_steady_rate"] = der.get("derived.steady_rate")

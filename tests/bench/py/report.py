@@ -184,9 +184,12 @@ def write(out, path):
              "grains in the silo at the discharge's start (the same count for both codes, whatever "
              "each takes for the end of the trickling residual heap); beside it the same between "
              "20% and 80% of the final discharged count (Granary's /derived definition). Q_B = C rho_b sqrt(g) (D - k d)^(5/2) / m with C = 0.58, k = 1.5 and "
-             "rho_b of the settled packing as Granary defines it (grain mass in the silo over "
-             "pi Rs^2 times the column top); the core density (centres between 2 d and 80% "
-             "of the column) is given beside it.\n")
+             "rho_b of each code's settled packing, measured by the same function: grain mass in "
+             "the silo over pi Rs^2 times the highest grain top. The core density (centres "
+             "between 2 d and 80% of the column) is given beside it; Granary's own "
+             "/packing@bulk_density divides by its fill height instead and comes out near the "
+             "core value. The profiles' noise is from the snapshots of one run of each code, "
+             "not from repeated runs.\n")
     lf, gf = L.get("full", {}), G.get("full", {})
     w.append("| | LIGGGHTS | Granary |")
     w.append("|---|---|---|")
