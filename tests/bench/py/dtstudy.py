@@ -39,6 +39,9 @@ def run(args, cli, grains=14000):
     d = os.path.join(args.out, "dtstudy")
     os.makedirs(d, exist_ok=True)
     res = load(args.out, "dtstudy") or {"runs": []}
+    if res.get("grains", grains) != grains:
+        res = {"runs": []}  # another silo size: start over
+    res["grains"] = grains
     done = {(r["dt"], r["youngs"]) for r in res["runs"]}
     for dt, y in RUNS:
         if (dt, y) in done:
@@ -48,7 +51,7 @@ def run(args, cli, grains=14000):
         with open(sp, "w") as f:
             json.dump(scene(dt, y, grains), f)
         h5 = os.path.join(d, tag + ".h5")
-        r = granary.run(cli, sp, h5, d, tag, 2)
+        r = granary.run(cli, sp, h5, d, tag, 1)
         t, _, in_silo = granary.read_series(h5)
         frames = list(granary.particle_frames(h5))
         _, pos0, _, rad0 = frames[0]
@@ -56,9 +59,12 @@ def run(args, cli, grains=14000):
                               measure.column_bulk_density(pos0[:, 2], rad0, RS, RHO)))
         r["profiles"] = profiles_from(((int(np.sum(p[:, 2] > 0)), p, v) for _, p, v, _ in frames),
                                       grains)
+        with granary.open_h5(h5) as f:
+            total = float(f["/observables/grains/time"][-1])
+        # the cost of the whole run (pour, settle, discharge) per simulated second of it
         r.update({"dt": dt, "youngs": y, "dt_over_tr": dt / rayleigh_time(y),
-                  "simulated_s": float(t[-1])})
-        r["wall_per_sim"] = r["cli_wall_s"] / r["simulated_s"] if r["simulated_s"] else None
+                  "discharge_s": float(t[-1]), "simulated_s": total})
+        r["wall_per_sim"] = r["cli_wall_s"] / total if total else None
         os.remove(h5)
         res["runs"].append(r)
         save(args.out, "dtstudy", res)
@@ -87,7 +93,7 @@ def plot(res, path):
     ax[0].set_ylabel("|Q / Q_ref - 1|")
     ax[1].set_xlabel("wall s per simulated s")
     ax[1].set_ylabel("RMS error of v_z(r) (m/s): squares z = D/2, triangles z = Ds/2")
-    fig.suptitle("Scaled silo: cost against accuracy (ref: dt %.2g s, Y %.0e Pa)"
-                 % (res["runs"][0]["dt"], res["runs"][0]["youngs"]))
+    fig.suptitle("Silo Ds 20 mm, D 10 mm, %d grains: cost against accuracy (ref: dt %.2g s, Y %.0e Pa)"
+                 % (res["grains"], res["runs"][0]["dt"], res["runs"][0]["youngs"]))
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -268,6 +268,12 @@ def write(out, path):
     w.append("Packings of N grains made of stacked copies of the settled scaled silo (same grains "
              "in both codes), discharging through the open orifice for the given steps. Peak RSS "
              "from /usr/bin/time -v (for 2 LIGGGHTS ranks: the larger rank).\n")
+    sl = [x.get("load_before") for r in S.values() for code in ("liggghts", "granary")
+          for x in (r.get(code) or {}).values() if x.get("load_before") is not None]
+    if sl:
+        w.append("1-min load average before these runs: %s to %s on %s cores%s.\n" % (
+            f(min(sl), "%.1f"), f(max(sl), "%.1f"), ncpu,
+            " (shared machine: the 2-rank and 2-thread columns suffer most)" if max(sl) > (ncpu or 1) else ""))
     w.append("RSS per grain is the peak RSS over N; the marginal cost per grain (the slope "
              "between consecutive sizes) leaves out the fixed part (libraries, meshes, buffers). "
              "Granary's peak holds its parsed scene too: these packings come as listed grains, "
@@ -300,15 +306,22 @@ def write(out, path):
     if not T:
         w.append("Not measured yet (needs the Granary engine).\n")
     else:
-        w.append("Each run is the scaled silo with one change; errors are relative to the finest "
-                 "run (smallest dt, full Y). Plot: `dtstudy.png`.\n")
-        w.append("| dt (s) | Y (Pa) | dt / t_R | wall s per simulated s | Q (grains/s) | "
+        w.append("Each run pours, settles and discharges the silo (Ds 20 mm, D 10 mm, %s grains) "
+                 "with its own dt and Y (check_dt off), on 1 thread; errors are relative to the finest run (smallest dt, full Y). Plot: "
+                 "`dtstudy.png`.\n" % T.get("grains", "?"))
+        w.append("Wall s per simulated s is over the whole run (pour, settle, discharge, the "
+                 "residual heap's trickle included). One run per row: the error in Q of a single "
+                 "run carries its packing's randomness (about 1-2% between pours), and with few "
+                 "grains the slice at z = Ds/2 lies near the surface of the block's column (empty "
+                 "bins give '-').\n")
+        w.append("| dt (s) | Y (Pa) | dt / t_R | wall s (run) | wall s per simulated s | Q (grains/s) | "
                  "error in Q | RMS error v_z(D/2) (m/s) | RMS error v_z(Ds/2) (m/s) |")
-        w.append("|---|---|---|---|---|---|---|---|")
+        w.append("|---|---|---|---|---|---|---|---|---|")
         for r in T.get("runs", []):
-            w.append("| %s | %s | %s | %s | %s | %s | %s | %s |" % (
+            w.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
                 f(r["dt"], "%.2g"), f(r["youngs"], "%.2g"), f(r.get("dt_over_tr"), "%.2f"),
-                f(r.get("wall_per_sim"), "%.0f"), f(r.get("steady_rate"), "%.0f"),
+                f(r.get("cli_wall_s"), "%.0f"), f(r.get("wall_per_sim"), "%.1f"),
+                f(r.get("steady_rate"), "%.0f"),
                 f(r.get("q_error"), "%+.3f"), f(r.get("vz_error_D2"), "%.4f"), f(r.get("vz_error_Ds2"), "%.4f")))
         w.append("")
     with open(path, "w") as fh:
