@@ -82,18 +82,21 @@ def plot(res, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.5))
     for r in res["runs"][1:]:
         label = "dt %.2g, Y %.0e" % (r["dt"], r["youngs"])
         ax[0].loglog(r["wall_per_sim"], abs(r["q_error"]) + 1e-6, "o")
         ax[0].annotate(label, (r["wall_per_sim"], abs(r["q_error"]) + 1e-6), fontsize=7)
-        ax[1].loglog(r["wall_per_sim"], r["vz_error_D2"], "s", color="C0")
-        ax[1].loglog(r["wall_per_sim"], r["vz_error_Ds2"], "^", color="C1")
+        ax[1].loglog(r["wall_per_sim"], r["vz_error_D2"], "s", color="C0",
+                     label="z = D/2" if r is res["runs"][1] else None)
+        ax[1].loglog(r["wall_per_sim"], r["vz_error_Ds2"], "^", color="C1",
+                     label="z = Ds/2" if r is res["runs"][1] else None)
     ax[0].set_xlabel("wall s per simulated s")
     ax[0].set_ylabel("|Q / Q_ref - 1|")
     ax[1].set_xlabel("wall s per simulated s")
-    ax[1].set_ylabel("RMS error of v_z(r) (m/s): squares z = D/2, triangles z = Ds/2")
-    fig.suptitle("Silo Ds 20 mm, D 10 mm, %d grains: cost against accuracy (ref: dt %.2g s, Y %.0e Pa)"
+    ax[1].set_ylabel("RMS error of v_z(r) (m/s)")
+    ax[1].legend()
+    fig.suptitle("Silo Ds 20 mm, D 10 mm, %d grains: cost against accuracy\n(reference dt %.2g s, Y %.0e Pa)"
                  % (res["grains"], res["runs"][0]["dt"], res["runs"][0]["youngs"]))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
