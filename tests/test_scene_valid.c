@@ -180,7 +180,10 @@ static void check_expansion(void)
         int c = find_wall(&s, GR_WALL_CYLINDER);
         CHECK(c >= 0, "no cylinder");
         if (c >= 0)
-            CHECK_REL(s.walls[c].z_max, 1.5 * 0.36 + 0.01, 1e-12, "cylinder height (m)");
+            /* open at the top, so no grain bouncing off the pour leaves over a rim */
+            CHECK(isinf(s.walls[c].z_max) && s.walls[c].z_max > 0 && s.walls[c].z_min == 0.0,
+                  "cylinder from z = 0, open at the top: z_min %g z_max %g", s.walls[c].z_min,
+                  s.walls[c].z_max);
         CHECK_REL(s.fill.radius, 0.015 - 0.0005, 1e-12, "fill radius Rs - d/2 (m)");
         CHECK(find_wall(&s, GR_WALL_PISTON) < 0, "free discharge has no piston");
         GrDtLimit lim = gr_scene_dt_limit(&s);

@@ -127,7 +127,6 @@ static json_t *build(const Silo *p)
 {
     double rs = 0.5 * p->ds, d = p->d;
     double slab = 10.0 * d;
-    double z_max = 1.5 * p->fill_height + slab;
     double w_d = 2.0 * M_PI * rs * rs * rs * p->bulk_density;
     int bad = 0;
     json_t *walls = json_array(), *stages = json_array();
@@ -143,9 +142,9 @@ static json_t *build(const Silo *p)
     if (!doc)
         return NULL;
     push(walls,
-         json_pack("{s:s,s:s,s:s,s:[f,f],s:f,s:f,s:f}", "name", "wall", "type", "cylinder",
-                   "material", "grain", "center", 0.0, 0.0, "radius", rs, "z_min", 0.0, "z_max",
-                   z_max),
+         /* open at the top: grains bouncing off the pour must not fly out over a rim */
+         json_pack("{s:s,s:s,s:s,s:[f,f],s:f,s:f}", "name", "wall", "type", "cylinder", "material",
+                   "grain", "center", 0.0, 0.0, "radius", rs, "z_min", 0.0),
          &bad);
     push(walls,
          json_pack("{s:s,s:s,s:s,s:[f,f],s:f,s:f,s:b}", "name", "base", "type", "base", "material",
