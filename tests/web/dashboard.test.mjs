@@ -200,12 +200,12 @@ async function main() {
     // 3. A small job from the form, seen to finish: the tiny preset's silo
     // shorthand (GRANARY_WEB_SCENE=preset) or, by default, a lattice-filled
     // silo typed into the form's scene JSON box (no pouring). Its settle stage
-    // runs 1.5 s of simulated time (an unreachable threshold), so the page is
+    // runs 4 s of simulated time (an unreachable threshold), so the page is
     // seen refreshing while the job runs; the whole job takes well under a minute.
     await page.fill('input[name="/silo/orifice_diameter"]', '0.004');
     if (!usePreset) {
       await page.selectOption('#scene-source', 'json');
-      await setText(page, '#scene-json', JSON.stringify(latticeScene({ n: 300, settle: 1.5, settleKe: 1e-30 }), null, 1));
+      await setText(page, '#scene-json', JSON.stringify(latticeScene({ n: 300, settle: 4, settleKe: 1e-30 }), null, 1));
     }
     await page.click('#submit-button');
     await page.waitForURL(/#\/run\//, { timeout: 15000 });
@@ -219,16 +219,19 @@ async function main() {
     while (Date.now() - t0 < JOB_TIMEOUT_MS) {
       const st = await page.getAttribute('#status-kv', 'data-status');
       if (st !== 'running' && st !== 'accepted') break;
-      const n = await page.evaluate(() => {
+      // the newest plotted point, not the count: long series are thinned to a
+      // fixed number of points, so only their last time tells a refresh
+      const last = await page.evaluate(() => {
         const c = window.__granaryCharts.grains;
-        return c ? c.getOption().series[0].data.length : 0;
+        const d = c ? c.getOption().series[0].data : [];
+        return d.length ? JSON.stringify(d[d.length - 1]) : null;
       });
-      if (n > 0) seen.add(n);
+      if (last) seen.add(last);
       if (!live && seen.size >= 2) { live = true; await shot(page, '03-run-live'); }
       await sleep(1000);
     }
     if (usePreset) console.log('  skip the refresh check (the preset job is too short to watch)');
-    else check(seen.size >= 2, `the run page refreshed while the job ran (grains series lengths ${[...seen].join(', ')})`);
+    else check(seen.size >= 2, `the run page refreshed while the job ran (${seen.size} different newest points: ${[...seen].slice(0, 4).join(' ')})`);
     await page.waitForSelector('#status-kv[data-status="successful"], #status-kv[data-status="failed"]',
       { timeout: 30000 });
     const status = await page.getAttribute('#status-kv', 'data-status');
