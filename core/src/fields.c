@@ -124,11 +124,7 @@ GrStatus gr_fields_emit(GrSim *sim, const GrObserver *obs, GrError *err)
                             .density = den,
                             .pressure = pr};
     gr_error_clear(err);
-    if (obs->on_field(obs->user, &snap, err))
-        return err && err->code ? err->code
-                                : gr_error_set(err, GR_ERR_INTERRUPTED, NULL,
-                                               "the run was stopped by its observer");
-    return GR_OK;
+    return gr_observer_said(obs->on_field(obs->user, &snap, err), err);
 }
 
 GrStatus gr_particles_emit(GrSim *sim, const GrObserver *obs, GrError *err)
@@ -176,9 +172,5 @@ GrStatus gr_particles_emit(GrSim *sim, const GrObserver *obs, GrError *err)
                                .angular_velocity = s->omg ? w : NULL,
                                .radius = r};
     gr_error_clear(err);
-    if (obs->on_particles(obs->user, &snap, err))
-        return err && err->code ? err->code
-                                : gr_error_set(err, GR_ERR_INTERRUPTED, NULL,
-                                               "the run was stopped by its observer");
-    return GR_OK;
+    return gr_observer_said(obs->on_particles(obs->user, &snap, err), err);
 }

@@ -165,12 +165,26 @@ double gr_kinetic_energy(const GrSim *sim)
     return e;
 }
 
-long gr_grains_in_silo(const GrSim *sim)
+/* Grains still in the scene (not parked) and, of those, above the base
+ * plane: one pass for both. in_silo may be NULL. */
+long gr_count_grains(const GrSim *sim, long *in_silo)
 {
     const GrStore *s = &sim->s;
-    long c = 0;
+    long active = 0, above = 0;
     double zb = sim->base_wall >= 0 ? sim->silo.base_z : -INFINITY;
-    for (long i = 0; i < s->n; i++)
-        c += !GR_GONE(s->pos[i]) && s->pos[i].z > zb;
-    return c;
+    for (long i = 0; i < s->n; i++) {
+        int live = !GR_GONE(s->pos[i]);
+        active += live;
+        above += live && s->pos[i].z > zb;
+    }
+    if (in_silo)
+        *in_silo = above;
+    return active;
+}
+
+long gr_grains_in_silo(const GrSim *sim)
+{
+    long in;
+    gr_count_grains(sim, &in);
+    return in;
 }

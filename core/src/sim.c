@@ -237,10 +237,7 @@ GrSiloInfo gr_sim_silo_info(const GrSim *sim)
 
 long gr_sim_grain_count(const GrSim *sim)
 {
-    long c = 0;
-    for (long i = 0; i < sim->s.n; i++)
-        c += !GR_GONE(sim->s.pos[i]);
-    return c;
+    return gr_count_grains(sim, NULL);
 }
 
 long gr_sim_find_grain(const GrSim *sim, int64_t id)

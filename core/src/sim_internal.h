@@ -217,7 +217,10 @@ double gr_piston_weight_factor(const GrSim *sim, double t);
 void gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long *escaped);
 GrStatus gr_integrate_second(GrSim *sim, GrError *err);
 double gr_kinetic_energy(const GrSim *sim);
+long gr_count_grains(const GrSim *sim, long *in_silo);
 long gr_grains_in_silo(const GrSim *sim);
+/* An observer callback's answer as a status: its own error, else interrupted. */
+GrStatus gr_observer_said(int rc, GrError *err);
 
 /* fill.c */
 GrStatus gr_fill_step(GrSim *sim, int *inserted_any, GrError *err);

@@ -21,7 +21,7 @@ const char *gr_stage_label(const GrSim *sim)
     return sim->scene.stages[k].name;
 }
 
-static GrStatus observer_said(int rc, GrError *err)
+GrStatus gr_observer_said(int rc, GrError *err)
 {
     if (!rc)
         return GR_OK;
@@ -49,7 +49,7 @@ static GrStatus emit_event(GrSim *sim, const GrObserver *obs, GrEventType type, 
         sim->run.have_packing)
         ev.packing = &sim->run.packing;
     gr_error_clear(err);
-    return observer_said(obs->on_event(obs->user, &ev, err), err);
+    return gr_observer_said(obs->on_event(obs->user, &ev, err), err);
 }
 
 static GrStatus sync_point(GrSim *sim, const GrObserver *obs, GrError *err)
@@ -61,7 +61,7 @@ static GrStatus sync_point(GrSim *sim, const GrObserver *obs, GrError *err)
     if (!obs || !obs->on_sync)
         return GR_OK;
     gr_error_clear(err);
-    return observer_said(obs->on_sync(obs->user, sim, err), err);
+    return gr_observer_said(obs->on_sync(obs->user, sim, err), err);
 }
 
 static GrStatus series_sample(GrSim *sim, const GrObserver *obs, GrError *err)
@@ -73,15 +73,14 @@ static GrStatus series_sample(GrSim *sim, const GrObserver *obs, GrError *err)
     double push = sim->base_wall >= 0 ? -sim->wall_force[sim->base_wall][2] : 0.0;
     double area =
         M_PI * (si->silo_radius * si->silo_radius - si->orifice_radius * si->orifice_radius);
-    long active = 0;
-    for (long i = 0; i < sim->s.n; i++)
-        active += !GR_GONE(sim->s.pos[i]);
+    long in_silo;
+    long active = gr_count_grains(sim, &in_silo);
     GrSeriesRecord r = {
         .step = sim->run.step,
         .time = sim->run.time,
         .stage = sim->run.stage,
         .grains = active,
-        .grains_in_silo = gr_grains_in_silo(sim),
+        .grains_in_silo = in_silo,
         .discharged = sim->run.discharged,
         .kinetic_energy = gr_kinetic_energy(sim),
         .bottom_force = push,
@@ -93,7 +92,7 @@ static GrStatus series_sample(GrSim *sim, const GrObserver *obs, GrError *err)
         .contacts = sim->contacts};
     sim->run.max_overlap_acc = 0.0;
     gr_error_clear(err);
-    return observer_said(obs->on_series(obs->user, &r, err), err);
+    return gr_observer_said(obs->on_series(obs->user, &r, err), err);
 }
 
 /* Stage actions at the beginning of a stage. Returns 1 for an instant stage. */
@@ -180,9 +179,7 @@ static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus 
         break;
     case GR_STAGE_SETTLE:
         if (run->step % 100 == 0) {
-            long n = 0;
-            for (long i = 0; i < sim->s.n; i++)
-                n += !GR_GONE(sim->s.pos[i]);
+            long n = gr_count_grains(sim, NULL);
             double ke = gr_kinetic_energy(sim);
             const GrPiston *p = &sim->piston;
             int piston_ok = 1;
@@ -336,7 +333,7 @@ static GrStatus progress(GrSim *sim, const GrObserver *obs, ProgressClock *pc, i
     pc->t_last = now;
     pc->psteps_last = sim->run.particle_steps;
     gr_error_clear(err);
-    return observer_said(obs->on_progress(obs->user, &p, err), err);
+    return gr_observer_said(obs->on_progress(obs->user, &p, err), err);
 }
 
 GrStatus gr_stages_run(GrSim *sim, const GrObserver *obs, long limit, GrError *err)
