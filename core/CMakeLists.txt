@@ -4,4 +4,7 @@ add_library(granary_core STATIC ${CORE_SOURCES})
 target_include_directories(granary_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(granary_core PUBLIC OpenMP::OpenMP_C m)
+# sqrt without errno: inlined and vectorised in the contact kernels (no grain
+# ever takes the root of a negative number; errno is not how we report it)
+target_compile_options(granary_core PRIVATE -fno-math-errno)
 target_compile_definitions(granary_core PRIVATE GRANARY_VERSION="${PROJECT_VERSION}")

@@ -196,7 +196,7 @@ static void print_run_error(GrSim *sim, const GrError *err)
                 gr_sim_step_count(sim), gr_sim_time(sim), err->message, gr_status_name(err->code));
 }
 
-static void print_summary(RunCtx *c, const char *path, double wall)
+static void print_summary(RunCtx *c, const char *path, double wall, const GrSim *sim)
 {
     GrResultSummary s;
     GrError err = {0};
@@ -216,6 +216,13 @@ static void print_summary(RunCtx *c, const char *path, double wall)
     }
     printf("particle-steps/s       %.4g\n", wall > 0 ? c->particle_steps / wall : 0.0);
     printf("wall time              %.1f s\n", wall);
+    /* where the time went: what a user tuning the skin or the outputs looks at */
+    double part[GR_PIPE_COUNT];
+    gr_sim_pipe_seconds(sim, part);
+    printf("time per part          ");
+    for (int k = 0; k < GR_PIPE_COUNT; k++)
+        printf("%s%s %.2f s", k ? ", " : "", gr_pipe_name(k), part[k]);
+    printf("\n");
 }
 
 static GrSim *make_sim(const RunArgs *a, const GrScene *scene, GrError *err)
@@ -308,7 +315,7 @@ int cli_run(int argc, char **argv)
         fprintf(stderr, "%s: %s\n", a.output, err.message);
         rc = CLI_FAILED;
     } else {
-        print_summary(&c, a.output, wall);
+        print_summary(&c, a.output, wall, sim);
         rc = CLI_OK;
     }
     gr_sim_free(sim);

@@ -18,9 +18,6 @@
 
 #include <math.h>
 #include <string.h>
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
 
 #include "sim_internal.h"
 
@@ -121,7 +118,7 @@ static inline void gr_contact(const GrPairCoef *c, double rstar, double mstar, d
  * round as the scalar ones do (no contraction: -ffp-contract=off), so a lane
  * gives the bits gr_contact gives. */
 #define GR_CHUNK 32
-#define GR_VW 4
+#define GR_VW 8
 
 /* The helpers below pass 32-byte vectors by value; they are static and
  * always inlined, so no ABI is ever involved and GCC's note about the AVX
@@ -142,7 +139,7 @@ typedef long long GrVl __attribute__((vector_size(GR_VW * sizeof(double))));
 #define GR_CHUNK_ROT(X) X(wix) X(wiy) X(wiz) X(wjx) X(wjy) X(wjz) X(xix) X(xiy) X(xiz)
 #define GR_CHUNK_OUTPUTS(X)                                                                        \
     X(fx) X(fy) X(fz) X(fn) X(tix) X(tiy) X(tiz) X(tjx) X(tjy) X(tjz) X(delta) X(ci) X(cj)
-#define GR_CHUNK_FIELD(f) _Alignas(32) double f[GR_CHUNK];
+#define GR_CHUNK_FIELD(f) _Alignas(64) double f[GR_CHUNK];
 
 typedef struct GrContactChunk {
     GR_CHUNK_GEOM(GR_CHUNK_FIELD)
@@ -175,19 +172,15 @@ static inline __attribute__((always_inline)) GrVd gr_vabs(GrVd a)
     return (GrVd)((GrVl)a & 0x7fffffffffffffffLL);
 }
 
+/* Lane-wise square roots: with -fno-math-errno (core/CMakeLists.txt) GCC
+ * turns these into the vector square root of the clone's ISA (one vsqrtpd
+ * per vector with AVX, SSE2 pairs in the baseline). */
 static inline __attribute__((always_inline)) GrVd gr_vsqrt(GrVd a)
 {
-#if defined(__SSE2__)
-    /* two SSE2 square roots: the baseline of x86-64, so every clone has it */
-    __m128d lo = {a[0], a[1]}, hi = {a[2], a[3]};
-    lo = _mm_sqrt_pd(lo);
-    hi = _mm_sqrt_pd(hi);
-    return (GrVd){lo[0], lo[1], hi[0], hi[1]};
-#else
+    GrVd r;
     for (int k = 0; k < GR_VW; k++)
-        a[k] = sqrt(a[k]);
-    return a;
-#endif
+        r[k] = __builtin_sqrt(a[k]);
+    return r;
 }
 
 /* Lanes l .. l + GR_VW - 1 of a chunk: rot with rotation and friction (else

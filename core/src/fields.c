@@ -64,6 +64,9 @@ GrStatus gr_fields_emit(GrSim *sim, const GrObserver *obs, GrError *err)
 {
     if (!obs || !obs->on_field || !sim->silo.has_silo)
         return GR_OK;
+    GrStatus fs = gr_kick_flush(sim, err);
+    if (fs != GR_OK)
+        return fs;
     const GrStore *s = &sim->s;
     int nr = (int)sim->run.fields_nr, nz = (int)sim->run.fields_nz;
     if (nr <= 0 || nz <= 0)
@@ -131,6 +134,9 @@ GrStatus gr_particles_emit(GrSim *sim, const GrObserver *obs, GrError *err)
 {
     if (!obs || !obs->on_particles)
         return GR_OK;
+    GrStatus fs = gr_kick_flush(sim, err);
+    if (fs != GR_OK)
+        return fs;
     const GrStore *s = &sim->s;
     long cap = s->cap;
     if (!sim->snap_id) {

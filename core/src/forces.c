@@ -12,6 +12,8 @@
 #include <math.h>
 #include <string.h>
 
+#include <omp.h>
+
 #include "contact.h"
 #include "sim_internal.h"
 
@@ -44,9 +46,10 @@ typedef struct SlabStat {
 #if defined(__clang__)
 /* clang refuses noinline beside target_clones (a multiversioned function is
  * never inlined anyway) */
-#define GR_KERNEL_ATTRS __attribute__((target_clones("avx2", "default")))
+#define GR_KERNEL_ATTRS __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
 #else
-#define GR_KERNEL_ATTRS __attribute__((noinline, target_clones("avx2", "default")))
+#define GR_KERNEL_ATTRS                                                                            \
+    __attribute__((noinline, target_clones("arch=x86-64-v4", "avx2", "default")))
 #endif
 #define GR_CHUNK_KERNEL(name, rot, mono)                                                           \
     GR_KERNEL_ATTRS static void name(GrContactChunk *restrict c, int nl, const GrPairCoef *uc,     \
@@ -91,6 +94,7 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
      * pointers in *nb, which would otherwise be reloaded at every pair */
     const int32_t *restrict pair_i = nb->pi, *restrict pair_j = nb->j;
     double *restrict hist = nb->xi;
+    uint8_t *restrict live = nb->live;
     long nc = 0;
     /* one flat loop over the slab's pairs: a loop per grain would end in a
      * mispredicted branch at almost every grain (2 to 6 pairs each) */
@@ -106,15 +110,16 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
         cont[nc] = (GrContactRef){i, j, p};
         nc += touch;
         if (rot) {
-            /* the history of a pair not in contact is cleared, that of a
-             * contact kept (pass B updates it): by a mask rather than a
-             * branch, since touching or not is a coin toss per pair and a
-             * mispredicted branch costs more than three stores */
-            const uint64_t keep = (uint64_t)0 - (uint64_t)touch;
-            double *xi = &hist[3 * (long)p];
-            xi[0] = keep_bits(xi[0], keep);
-            xi[1] = keep_bits(xi[1], keep);
-            xi[2] = keep_bits(xi[2], keep);
+            /* The history of a contact that just ended is cleared. Most pairs
+             * are either still in contact or were not last time, so the branch
+             * is predicted well, and a pair's history is only touched when it
+             * is in contact: a byte per pair instead of three doubles. */
+            const uint8_t was = live[p];
+            live[p] = (uint8_t)touch;
+            if (__builtin_expect(was & !touch, 0)) {
+                double *xi = &hist[3 * (long)p];
+                xi[0] = xi[1] = xi[2] = 0.0;
+            }
         }
     }
 
@@ -277,22 +282,31 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
     st->contacts = ncont;
 }
 
+/* Each thread works through the slabs of its own block (GrNeigh.own), even
+ * ones, then after a barrier odd ones: a slab's pairs reach only the next
+ * slab, so no two threads write one grain at once. */
 static inline __attribute__((always_inline)) void run_slabs(GrSim *sim, const int rot,
                                                             const int vir, SlabStat *st)
 {
-    int ns = sim->nb.nslab;
-    int nt = sim->threads;
-    if (ns == 1) {
-        slab_forces(sim, 0, rot, vir, &st[0]);
+    const GrNeigh *nb = &sim->nb;
+    const int nt = nb->nown > 1 ? nb->nown : 1;
+    if (nt == 1) {
+        /* the same colour order as with threads: the same sums */
+        for (int phase = 0; phase < 2; phase++)
+            for (int k = phase; k < nb->nslab; k += 2)
+                slab_forces(sim, k, rot, vir, &st[k]);
         return;
     }
 #pragma omp parallel num_threads(nt)
     {
+        const int t = omp_get_thread_num();
+        const int k0 = nb->own[t], k1 = nb->own[t + 1];
         for (int phase = 0; phase < 2; phase++) {
-#pragma omp for schedule(dynamic, 1)
-            for (int k = phase; k < ns; k += 2)
+            for (int k = k0 + ((k0 & 1) != phase); k < k1; k += 2)
                 slab_forces(sim, k, rot, vir, &st[k]);
-            /* the implicit barrier of the loop separates the two colours */
+            if (phase == 0) {
+#pragma omp barrier
+            }
         }
     }
 }

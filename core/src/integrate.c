@@ -5,6 +5,8 @@
 #include <math.h>
 #include <stddef.h>
 
+#include <omp.h>
+
 #include "sim_internal.h"
 
 /* Laying the piston on: its weight grows linearly over the ramp, as a hand
@@ -19,10 +21,54 @@ double gr_piston_weight_factor(const GrSim *sim, double t)
     return f < 0.0 ? 0.0 : (f > 1.0 ? 1.0 : f);
 }
 
-void gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long *escaped)
+/* Each thread integrates the grains of the slabs whose forces it computes
+ * (GrNeigh.own): the records it writes here are the ones it reads in the force
+ * pass, so they stay in its core's cache instead of crossing to the other
+ * core at every step. */
+static void owned_range(const GrSim *sim, int t, long *i0, long *i1)
+{
+    const GrNeigh *nb = &sim->nb;
+    if (nb->nown <= 1) {
+        *i0 = 0;
+        *i1 = sim->s.n;
+        return;
+    }
+    *i0 = nb->slab_start[nb->own[t]];
+    *i1 = t == nb->nown - 1 ? sim->s.n : nb->slab_start[nb->own[t + 1]];
+}
+
+static int owners(const GrSim *sim)
+{
+    return sim->nb.nown > 1 ? sim->nb.nown : 1;
+}
+
+typedef struct DriftAcc {
+    double dmax;
+    long exits, esc;
+    int bad;
+    char pad[36]; /* one cache line per thread */
+} DriftAcc;
+
+/* A half kick: v += dt/2 (F/m + g), w += dt/2 T/I. */
+#define GR_HALF_KICK(v, w, i)                                                                      \
+    do {                                                                                           \
+        (v).x += h * (frc[i].x * (v).w + gx);                                                      \
+        (v).y += h * (frc[i].y * (v).w + gy);                                                      \
+        (v).z += h * (frc[i].z * (v).w + gz);                                                      \
+        if (omg) {                                                                                 \
+            (w).x += h * trq[i].x * (w).w;                                                         \
+            (w).y += h * trq[i].y * (w).w;                                                         \
+            (w).z += h * trq[i].z * (w).w;                                                         \
+        }                                                                                          \
+    } while (0)
+
+/* Grains [i0, i1): the last step's pending second half kick when pending
+ * (its state checked for finiteness), then this step's first half kick and
+ * the drift. Both kicks use the same forces, in the same order of operations
+ * as two separate passes: the bits do not depend on the fusion. */
+static void kick_drift(GrSim *sim, long i0, long i1, int pending, DriftAcc *acc)
 {
     GrStore *s = &sim->s;
-    const long n = s->n;
     const double h = 0.5 * sim->dt, dt = sim->dt;
     const double gx = sim->gravity[0], gy = sim->gravity[1], gz = sim->gravity[2];
     const double exit_z = sim->exit_z;
@@ -30,29 +76,26 @@ void gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long
     const float *ref = s->ref;
     double dmax = 0.0;
     long exits = 0, esc = 0;
+    int bad = 0;
     const double cx = sim->silo.center[0], cy = sim->silo.center[1];
     const double rim = sim->silo.orifice_radius;
-    int nt = sim->threads;
-#pragma omp parallel for schedule(static) num_threads(nt) if (n > 4096) reduction(max : dmax)   \
-    reduction(+ : exits) reduction(max : esc)
-    for (long i = 0; i < n; i++) {
-        if (GR_GONE(pos[i]))
+    for (long i = i0; i < i1; i++) {
+        GrV4 p = pos[i];
+        if (GR_GONE(p))
             continue;
         GrV4 v = vel[i];
-        v.x += h * (frc[i].x * v.w + gx);
-        v.y += h * (frc[i].y * v.w + gy);
-        v.z += h * (frc[i].z * v.w + gz);
+        GrV4 w = omg ? omg[i] : (GrV4){0, 0, 0, 0};
+        if (pending) {
+            GR_HALF_KICK(v, w, i);
+            bad |= !isfinite(v.x + v.y + v.z + p.x + p.y + p.z + w.x + w.y + w.z);
+        }
+        GR_HALF_KICK(v, w, i);
         vel[i] = v;
-        GrV4 p = pos[i];
         p.x += dt * v.x;
         p.y += dt * v.y;
         p.z += dt * v.z;
         frc[i] = (GrV4){0, 0, 0, 0};
         if (omg) {
-            GrV4 w = omg[i];
-            w.x += h * trq[i].x * w.w;
-            w.y += h * trq[i].y * w.w;
-            w.z += h * trq[i].z * w.w;
             omg[i] = w;
             trq[i] = (GrV4){0, 0, 0, 0};
         }
@@ -73,6 +116,59 @@ void gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long
         double d2 = dx * dx + dy * dy + dz * dz;
         dmax = d2 > dmax ? d2 : dmax;
     }
+    acc->dmax = dmax;
+    acc->exits = exits;
+    acc->esc = esc;
+    acc->bad = bad;
+}
+
+/* The error for a grain whose state is not finite after the last step. */
+static GrStatus nonfinite_error(GrSim *sim, GrError *err)
+{
+    const GrStore *s = &sim->s;
+    long g = -1;
+    for (long i = 0; i < s->n && g < 0; i++) {
+        double sum =
+            s->vel[i].x + s->vel[i].y + s->vel[i].z + s->pos[i].x + s->pos[i].y + s->pos[i].z;
+        if (s->omg)
+            sum += s->omg[i].x + s->omg[i].y + s->omg[i].z;
+        if (!isfinite(sum))
+            g = i;
+    }
+    return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
+                        "stage %s, step %ld, t = %.9g s: grain %lld has a non-finite position or "
+                        "velocity (NaN or Inf); the time step is probably too large",
+                        gr_stage_label(sim), sim->run.step, sim->run.time,
+                        g >= 0 ? (long long)s->id[g] : -1LL);
+}
+
+GrStatus gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long *escaped,
+                            GrError *err)
+{
+    const double h = 0.5 * sim->dt, dt = sim->dt;
+    const double gz = sim->gravity[2];
+    DriftAcc acc[GR_MAX_OWNERS];
+    const int nt = owners(sim);
+    const int pending = sim->kick_pending;
+#pragma omp parallel num_threads(nt) if (nt > 1)
+    {
+        const int t = omp_get_thread_num();
+        long i0, i1;
+        owned_range(sim, t, &i0, &i1);
+        kick_drift(sim, i0, i1, pending, &acc[t]);
+    }
+    sim->kick_pending = 0;
+    double dmax = 0.0;
+    long exits = 0, esc = 0;
+    int bad = 0;
+    for (int t = 0; t < nt; t++) {
+        dmax = acc[t].dmax > dmax ? acc[t].dmax : dmax;
+        exits += acc[t].exits;
+        esc = acc[t].esc > esc ? acc[t].esc : esc;
+        bad |= acc[t].bad;
+    }
+    if (bad)
+        return nonfinite_error(sim, err);
     *max_disp2 = dmax;
     *escaped = esc - 1;
     double t_new = sim->run.time + dt;
@@ -90,37 +186,55 @@ void gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long
         pp->z += dt * pp->v;
         *piston_disp = fabs(pp->z - pp->z_ref);
     }
+    return GR_OK;
 }
 
-GrStatus gr_integrate_second(GrSim *sim, GrError *err)
+/* The second half kick of grains [i0, i1); non-zero when a state is not
+ * finite. */
+static int kick_range(GrSim *sim, long i0, long i1)
 {
     GrStore *s = &sim->s;
-    const long n = s->n;
     const double h = 0.5 * sim->dt;
     const double gx = sim->gravity[0], gy = sim->gravity[1], gz = sim->gravity[2];
     GrV4 *pos = s->pos, *vel = s->vel, *frc = s->frc, *omg = s->omg, *trq = s->trq;
     int bad = 0;
-    int nt = sim->threads;
-#pragma omp parallel for schedule(static) num_threads(nt) if (n > 4096) reduction(| : bad)
-    for (long i = 0; i < n; i++) {
-        if (GR_GONE(pos[i]))
+    for (long i = i0; i < i1; i++) {
+        const GrV4 p = pos[i];
+        if (GR_GONE(p))
             continue;
         GrV4 v = vel[i];
-        v.x += h * (frc[i].x * v.w + gx);
-        v.y += h * (frc[i].y * v.w + gy);
-        v.z += h * (frc[i].z * v.w + gz);
+        GrV4 w = omg ? omg[i] : (GrV4){0, 0, 0, 0};
+        GR_HALF_KICK(v, w, i);
         vel[i] = v;
-        double sum = v.x + v.y + v.z + pos[i].x + pos[i].y + pos[i].z;
-        if (omg) {
-            GrV4 w = omg[i];
-            w.x += h * trq[i].x * w.w;
-            w.y += h * trq[i].y * w.w;
-            w.z += h * trq[i].z * w.w;
+        if (omg)
             omg[i] = w;
-            sum += w.x + w.y + w.z;
-        }
-        bad |= !isfinite(sum);
+        bad |= !isfinite(v.x + v.y + v.z + p.x + p.y + p.z + w.x + w.y + w.z);
     }
+    return bad;
+}
+
+GrStatus gr_kick_flush(GrSim *sim, GrError *err)
+{
+    if (!sim->kick_pending)
+        return GR_OK;
+    const int nt = owners(sim);
+    int bad = 0;
+#pragma omp parallel num_threads(nt) if (nt > 1) reduction(| : bad)
+    {
+        long i0, i1;
+        owned_range(sim, omp_get_thread_num(), &i0, &i1);
+        bad |= kick_range(sim, i0, i1);
+    }
+    sim->kick_pending = 0;
+    return bad ? nonfinite_error(sim, err) : GR_OK;
+}
+
+/* The end of a step: the piston's second half kick now (its state is a few
+ * numbers), the grains' left pending. */
+GrStatus gr_integrate_second(GrSim *sim, GrError *err)
+{
+    const double h = 0.5 * sim->dt;
+    const double gz = sim->gravity[2];
     GrPiston *pp = &sim->piston;
     if (pp->active) {
         pp->v +=
@@ -130,20 +244,7 @@ GrStatus gr_integrate_second(GrSim *sim, GrError *err)
                                 "stage %s, step %ld, t = %.9g s: the piston's state is not finite",
                                 gr_stage_label(sim), sim->run.step + 1, sim->run.time + sim->dt);
     }
-    if (bad) {
-        for (long i = 0; i < n; i++) {
-            double sum = vel[i].x + vel[i].y + vel[i].z + pos[i].x + pos[i].y + pos[i].z;
-            if (omg)
-                sum += omg[i].x + omg[i].y + omg[i].z;
-            if (!isfinite(sum))
-                return gr_error_set(
-                    err, GR_ERR_UNSTABLE, NULL,
-                    "stage %s, step %ld, t = %.9g s: grain %lld has a non-finite position or "
-                    "velocity (NaN or Inf); the time step is probably too large",
-                    gr_stage_label(sim), sim->run.step + 1, sim->run.time + sim->dt,
-                    (long long)s->id[i]);
-        }
-    }
+    sim->kick_pending = 1;
     return GR_OK;
 }
 

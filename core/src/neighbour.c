@@ -13,6 +13,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <omp.h>
+
 #include "sim_internal.h"
 
 #define MAX_SLABS 64
@@ -35,6 +37,7 @@ void gr_neigh_free(GrNeigh *nb)
     free(nb->start);
     free(nb->j);
     free(nb->xi);
+    free(nb->live);
     free(nb->pi);
     free(nb->cont);
     free(nb->cell_start);
@@ -45,6 +48,8 @@ void gr_neigh_free(GrNeigh *nb)
     free(nb->inverse);
     free(nb->cellof);
     free(nb->scratch);
+    for (int t = 0; t < GR_MAX_OWNERS; t++)
+        free(nb->tbuf[t]);
     memset(nb, 0, sizeof *nb);
 }
 
@@ -60,8 +65,10 @@ static GrStatus collect_carry(GrSim *sim, GrError *err)
     nb->ncarry = 0;
     if (nb->start && sim->rotation) {
         long live = 0;
+        /* a pair not live has a zero history (forces.c) */
         for (long k = 0; k < nb->npairs; k++)
-            live += (nb->xi[3 * k] != 0 || nb->xi[3 * k + 1] != 0 || nb->xi[3 * k + 2] != 0);
+            live += nb->live[k] &&
+                    (nb->xi[3 * k] != 0 || nb->xi[3 * k + 1] != 0 || nb->xi[3 * k + 2] != 0);
         if (!grow((void **)&nb->carry, &nb->carry_cap, live, sizeof *nb->carry))
             return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate contact histories");
         long c = 0;
@@ -70,7 +77,7 @@ static GrStatus collect_carry(GrSim *sim, GrError *err)
         for (long i = 0; i < nlist && i < n; i++) {
             for (int32_t k = nb->start[i]; k < nb->start[i + 1]; k++) {
                 const double *x = &nb->xi[3 * k];
-                if (x[0] != 0 || x[1] != 0 || x[2] != 0) {
+                if (nb->live[k] && (x[0] != 0 || x[1] != 0 || x[2] != 0)) {
                     nb->carry[c] = (GrCarry){(int32_t)i, nb->j[k], {x[0], x[1], x[2]}};
                     c++;
                 }
@@ -248,55 +255,101 @@ static void cut_slabs(GrSim *sim)
     nb->slab_start[ns] = (int32_t)n;
 }
 
-/* Visits the candidate neighbours j > i of grain i in ascending j. */
-static inline long scan_pairs(const GrSim *sim, long i, int32_t *out)
+/* The candidate neighbours j > i of grain i, in ascending j: its own cell
+ * after i, then the 13 forward cells in ascending cell order. Returns the
+ * number of index ranges written to b[], e[] and, in *room, their total. */
+static inline int candidate_ranges(const GrNeigh *nb, long i, const GrV4 *pi, int32_t b[14],
+                                   int32_t e[14], long *room)
 {
-    const GrNeigh *nb = &sim->nb;
-    const GrV4 *pos = sim->s.pos;
-    const GrV4 pi = pos[i];
-    long c = cell_of(nb, &pi);
-    int nx = nb->dims[0], ny = nb->dims[1], nz = nb->dims[2];
-    int ix = (int)(c % nx), iy = (int)((c / nx) % ny), iz = (int)(c / ((long)nx * ny));
-    double skin = sim->skin;
-    long count = 0;
-    /* own cell first (j > i), then the 13 forward cells in ascending cell order */
     static const int8_t fwd[14][3] = {{0, 0, 0},   {1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},
                                       {-1, -1, 1}, {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1},
                                       {1, 0, 1},   {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
+    long c = cell_of(nb, pi);
+    int nx = nb->dims[0], ny = nb->dims[1], nz = nb->dims[2];
+    int ix = (int)(c % nx), iy = (int)((c / nx) % ny), iz = (int)(c / ((long)nx * ny));
+    int nr = 0;
+    long total = 0;
     for (int s = 0; s < 14; s++) {
         int jx = ix + fwd[s][0], jy = iy + fwd[s][1], jz = iz + fwd[s][2];
         if (jx < 0 || jx >= nx || jy < 0 || jy >= ny || jz >= nz)
             continue;
         long cj = ((long)jz * ny + jy) * nx + jx;
-        int32_t b = nb->cell_start[cj], e = nb->cell_start[cj + 1];
-        if (s == 0)
-            b = (int32_t)i + 1;
-        for (int32_t j = b; j < e; j++) {
+        b[nr] = s == 0 ? (int32_t)i + 1 : nb->cell_start[cj];
+        e[nr] = nb->cell_start[cj + 1];
+        if (e[nr] > b[nr]) {
+            total += e[nr] - b[nr];
+            nr++;
+        }
+    }
+    *room = total;
+    return nr;
+}
+
+/* The neighbours j > i of grain i within the skin, written to out (room for
+ * every candidate): written always, kept when near, so no branch to
+ * mispredict (near or not is a coin toss per candidate). */
+static inline long scan_pairs(const GrSim *sim, const GrV4 pi, int nr, const int32_t *b,
+                              const int32_t *e, int32_t *restrict out)
+{
+    const GrV4 *pos = sim->s.pos;
+    const double skin = sim->skin;
+    long count = 0;
+    for (int r = 0; r < nr; r++) {
+        for (int32_t j = b[r]; j < e[r]; j++) {
             double dx = pi.x - pos[j].x, dy = pi.y - pos[j].y, dz = pi.z - pos[j].z;
             double cut = pi.w + pos[j].w + skin;
-            if (dx * dx + dy * dy + dz * dz < cut * cut) {
-                if (out)
-                    out[count] = j;
-                count++;
-            }
+            out[count] = j;
+            count += dx * dx + dy * dy + dz * dz < cut * cut;
         }
     }
     return count;
 }
 
+/* One scan of the cells: each thread lists the pairs of a contiguous range of
+ * grains into its own buffer, then the buffers are copied into the CSR list
+ * at offsets known from the counts. */
 static GrStatus build_pairs(GrSim *sim, GrError *err)
 {
     GrNeigh *nb = &sim->nb;
     long n = sim->s.n;
-    int nt = sim->threads;
+    int nt = sim->threads < GR_MAX_OWNERS ? sim->threads : GR_MAX_OWNERS;
+    if (n <= 8192 || nt < 1)
+        nt = 1;
     long cap_start = nb->start_cap;
     if (!grow((void **)&nb->start, &cap_start, n + 1, sizeof *nb->start))
         return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the neighbour list");
     nb->start_cap = cap_start;
     nb->start[0] = 0;
-#pragma omp parallel for schedule(dynamic, 512) num_threads(nt) if (n > 8192)
-    for (long i = 0; i < n; i++)
-        nb->start[i + 1] = (int32_t)scan_pairs(sim, i, NULL);
+    long used[GR_MAX_OWNERS];
+    int nomem = 0;
+#pragma omp parallel num_threads(nt) reduction(| : nomem)
+    {
+        const int t = omp_get_thread_num();
+        const long i0 = n * t / nt, i1 = n * (t + 1) / nt;
+        long u = 0;
+        for (long i = i0; i < i1; i++) {
+            const GrV4 pi = sim->s.pos[i];
+            int32_t b[14], e[14];
+            long room;
+            int nr = candidate_ranges(nb, i, &pi, b, e, &room);
+            if (u + room > nb->tcap[t]) {
+                long ncap = (u + room) + (u + room) / 2 + 4096;
+                int32_t *nbuf = realloc(nb->tbuf[t], (size_t)ncap * sizeof *nbuf);
+                if (!nbuf) {
+                    nomem = 1;
+                    break;
+                }
+                nb->tbuf[t] = nbuf;
+                nb->tcap[t] = ncap;
+            }
+            long c = scan_pairs(sim, pi, nr, b, e, nb->tbuf[t] + u);
+            nb->start[i + 1] = (int32_t)c;
+            u += c;
+        }
+        used[t] = u;
+    }
+    if (nomem)
+        return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the neighbour scan");
     for (long i = 0; i < n; i++)
         nb->start[i + 1] += nb->start[i];
     long np = nb->start[n];
@@ -317,18 +370,27 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
         int32_t *pi = realloc(nb->pi, (size_t)ncap * sizeof *pi);
         if (pi)
             nb->pi = pi;
-        if (!j || !xi || !cont || !pi)
+        uint8_t *live = realloc(nb->live, (size_t)ncap);
+        if (live)
+            nb->live = live;
+        if (!j || !xi || !cont || !pi || !live)
             return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld neighbour pairs", np);
         nb->cap = ncap;
     }
-#pragma omp parallel for schedule(dynamic, 512) num_threads(nt) if (n > 8192)
-    for (long i = 0; i < n; i++) {
-        scan_pairs(sim, i, nb->j + nb->start[i]);
-        for (int32_t p = nb->start[i]; p < nb->start[i + 1]; p++)
-            nb->pi[p] = (int32_t)i;
+#pragma omp parallel num_threads(nt)
+    {
+        const int t = omp_get_thread_num();
+        const long i0 = n * t / nt, i1 = n * (t + 1) / nt;
+        if (used[t] > 0)
+            memcpy(nb->j + nb->start[i0], nb->tbuf[t], (size_t)used[t] * sizeof *nb->j);
+        for (long i = i0; i < i1; i++)
+            for (int32_t p = nb->start[i]; p < nb->start[i + 1]; p++)
+                nb->pi[p] = (int32_t)i;
     }
-    if (np > 0)
+    if (np > 0) {
         memset(nb->xi, 0, (size_t)np * 3 * sizeof *nb->xi);
+        memset(nb->live, 0, (size_t)np);
+    }
     nb->npairs = np;
     nb->nlist_grains = n;
     /* one material: the force pass takes the pair coefficients as constants */
@@ -364,6 +426,7 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
             nb->xi[3 * lo] = sgn * c->xi[0];
             nb->xi[3 * lo + 1] = sgn * c->xi[1];
             nb->xi[3 * lo + 2] = sgn * c->xi[2];
+            nb->live[lo] = 1;
         }
     }
     return GR_OK;
@@ -429,6 +492,80 @@ static GrStatus build_hits(GrSim *sim, GrError *err)
     return GR_OK;
 }
 
+/* Blocks of whole slabs, one per thread, of about equal work. A slab's cost
+ * is estimated from its pairs (the contact test), its live pairs (contacts
+ * carried into this list: the law, gather and scatter), its wall hits and its
+ * grains (the second kick), weighted by their costs per item measured on the
+ * silo bench (about 2.5, 11, 15 and 4 ns). The threads meet at a barrier
+ * after each colour, so with two threads the cut minimises the sum over
+ * the colours of the larger thread's share; with more, blocks of equal total
+ * cost. */
+static void assign_owners(GrSim *sim)
+{
+    GrNeigh *nb = &sim->nb;
+    int ns = nb->nslab;
+    int nt = sim->threads < ns ? sim->threads : ns;
+    if (nt > GR_MAX_OWNERS)
+        nt = GR_MAX_OWNERS;
+    if (nt < 1)
+        nt = 1;
+    nb->nown = nt;
+    nb->own[0] = 0;
+    nb->own[nt] = ns;
+    if (nt == 1)
+        return;
+    double cost[130], grain_cost[130];
+    for (int k = 0; k < ns; k++) {
+        int32_t g0 = nb->slab_start[k], g1 = nb->slab_start[k + 1];
+        long live = 0;
+        if (nb->live)
+            for (int32_t p = nb->start[g0]; p < nb->start[g1]; p++)
+                live += nb->live[p];
+        grain_cost[k] = 1.5 * (double)(g1 - g0);
+        cost[k] = (double)(nb->start[g1] - nb->start[g0]) + 4.5 * (double)live +
+                  6.0 * (double)(nb->slab_hit_start[k + 1] - nb->slab_hit_start[k]);
+    }
+    if (nt == 2) {
+        /* sums below and above each cut, per colour */
+        double tot[3] = {0, 0, 0};
+        for (int k = 0; k < ns; k++) {
+            tot[k & 1] += cost[k];
+            tot[2] += grain_cost[k];
+        }
+        double lo[3] = {0, 0, 0}, best = INFINITY;
+        int best_m = ns / 2;
+        for (int m = 1; m < ns; m++) {
+            lo[(m - 1) & 1] += cost[m - 1];
+            lo[2] += grain_cost[m - 1];
+            double w = 0.0;
+            for (int c = 0; c < 3; c++)
+                w += fmax(lo[c], tot[c] - lo[c]);
+            if (w < best) {
+                best = w;
+                best_m = m;
+            }
+        }
+        nb->own[1] = best_m;
+        return;
+    }
+    double prefix[131], total = 0.0;
+    prefix[0] = 0.0;
+    for (int k = 0; k < ns; k++) {
+        total += cost[k] + grain_cost[k];
+        prefix[k + 1] = total;
+    }
+    int k = 0;
+    for (int t = 1; t < nt; t++) {
+        double target = total * t / nt;
+        /* at least one slab per block, leaving one for each block after */
+        int kmin = k + 1, kmax = ns - (nt - t);
+        k = kmin;
+        while (k < kmax && prefix[k] < target)
+            k++;
+        nb->own[t] = k;
+    }
+}
+
 GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err)
 {
     GrNeigh *nb = &sim->nb;
@@ -446,6 +583,7 @@ GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err)
     st = build_hits(sim, err);
     if (st != GR_OK)
         return st;
+    assign_owners(sim);
     sim->piston.z_ref = sim->piston.z;
     sim->force_rebuild = 0;
     nb->rebuilds++;

@@ -323,6 +323,12 @@ long gr_sim_contact_count(const GrSim *sim)
     return sim->contacts;
 }
 
+void gr_sim_pipe_seconds(const GrSim *sim, double out[GR_PIPE_COUNT])
+{
+    for (int k = 0; k < GR_PIPE_COUNT; k++)
+        out[k] = sim->pipe_s[k];
+}
+
 double gr_sim_wall_force_z(const GrSim *sim, int wall)
 {
     if (wall < 0 || wall >= sim->scene.nwalls)

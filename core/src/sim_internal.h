@@ -39,6 +39,9 @@ typedef struct GrPairCoef {
 #define GR_GONE(p) ((p).w == 0.0)
 #define GR_PARK_Z (-1.0e9)
 
+/* At most this many threads share the force pass (there are at most 64 slabs). */
+#define GR_MAX_OWNERS 64
+
 typedef struct GrStore {
     long n, cap;
     GrV4 *pos;  /* x, y, z, radius */
@@ -78,6 +81,7 @@ typedef struct GrNeigh {
     int32_t *start; /* n + 1 */
     int32_t *j;
     double *xi;         /* 3 per pair */
+    uint8_t *live;      /* per pair: touched in the last force pass (its xi may be non-zero) */
     int32_t *pi;        /* i of each pair: the force pass walks the pairs flat */
     GrContactRef *cont; /* the force pass's contact buffer: room for every pair */
     long npairs, cap;
@@ -93,6 +97,11 @@ typedef struct GrNeigh {
     /* slabs */
     int nslab;
     int32_t slab_start[130];
+    /* which thread does which slabs: thread t the contiguous block
+     * own[t] .. own[t+1]-1, balanced by work at each rebuild. Only who does
+     * the work depends on the thread count, never the order of any sum. */
+    int nown;
+    int32_t own[GR_MAX_OWNERS + 1];
     /* wall contacts */
     GrWallHit *hits;
     long nhits, hits_cap;
@@ -108,6 +117,8 @@ typedef struct GrNeigh {
     int32_t *cellof;
     void *scratch;
     long scratch_cap;
+    int32_t *tbuf[GR_MAX_OWNERS]; /* per thread: the pairs it found in the last scan */
+    long tcap[GR_MAX_OWNERS];
     long rebuilds;
     int restored; /* carries were set by gr_sim_restore: keep them */
 } GrNeigh;
@@ -178,6 +189,7 @@ struct GrSim {
     double exit_z; /* grains below leave */
     int force_rebuild;
     int want_virial;
+    int kick_pending; /* the grains' second half kick of the last step is not done yet */
     /* measurements of the last force pass */
     double max_overlap; /* m */
     long max_overlap_grain;
@@ -214,8 +226,13 @@ double gr_wall_contact(const GrSim *sim, int wall, const GrV4 *p, double n[3], d
 
 /* integrate.c */
 double gr_piston_weight_factor(const GrSim *sim, double t);
-void gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long *escaped);
+/* The grains' second half kick is left pending (GrSim.kick_pending) and done
+ * in the same pass as the next step's first one; whatever reads velocities
+ * between steps calls gr_kick_flush first. */
+GrStatus gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long *escaped,
+                            GrError *err);
 GrStatus gr_integrate_second(GrSim *sim, GrError *err);
+GrStatus gr_kick_flush(GrSim *sim, GrError *err);
 double gr_kinetic_energy(const GrSim *sim);
 long gr_count_grains(const GrSim *sim, long *in_silo);
 long gr_grains_in_silo(const GrSim *sim);

@@ -35,6 +35,9 @@ static GrStatus emit_event(GrSim *sim, const GrObserver *obs, GrEventType type, 
 {
     if (!obs || !obs->on_event)
         return GR_OK;
+    GrStatus fs = gr_kick_flush(sim, err);
+    if (fs != GR_OK)
+        return fs;
     int k = sim->run.stage;
     const GrStage *st = k < sim->scene.nstages ? &sim->scene.stages[k] : NULL;
     GrStageEvent ev = {.type = type,
@@ -54,7 +57,11 @@ static GrStatus emit_event(GrSim *sim, const GrObserver *obs, GrEventType type, 
 
 static GrStatus sync_point(GrSim *sim, const GrObserver *obs, GrError *err)
 {
-    GrStatus st = gr_neigh_rebuild(sim, err);
+    /* a saved state holds whole steps */
+    GrStatus st = gr_kick_flush(sim, err);
+    if (st != GR_OK)
+        return st;
+    st = gr_neigh_rebuild(sim, err);
     if (st != GR_OK)
         return st;
     sim->run.last_sync_step = sim->run.step;
@@ -68,6 +75,9 @@ static GrStatus series_sample(GrSim *sim, const GrObserver *obs, GrError *err)
 {
     if (!obs || !obs->on_series)
         return GR_OK;
+    GrStatus fs = gr_kick_flush(sim, err);
+    if (fs != GR_OK)
+        return fs;
     const GrSiloInfo *si = &sim->silo;
     /* wall_force is the grains' force on the wall: the base is pushed down */
     double push = sim->base_wall >= 0 ? -sim->wall_force[sim->base_wall][2] : 0.0;
@@ -98,6 +108,9 @@ static GrStatus series_sample(GrSim *sim, const GrObserver *obs, GrError *err)
 /* Stage actions at the beginning of a stage. Returns 1 for an instant stage. */
 static GrStatus begin_stage(GrSim *sim, const GrObserver *obs, int *instant, GrError *err)
 {
+    GrStatus fs = gr_kick_flush(sim, err);
+    if (fs != GR_OK)
+        return fs;
     GrRun *run = &sim->run;
     const GrStage *st = &sim->scene.stages[run->stage];
     run->stage_begun = 1;
@@ -168,7 +181,9 @@ static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus 
     case GR_STAGE_FILL:
         if (run->step % 50 == 0) {
             int any;
-            GrStatus s = gr_fill_step(sim, &any, err);
+            GrStatus s = gr_kick_flush(sim, err);
+            if (s == GR_OK)
+                s = gr_fill_step(sim, &any, err);
             if (s != GR_OK) {
                 *fail = s;
                 return "error";
@@ -179,6 +194,11 @@ static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus 
         break;
     case GR_STAGE_SETTLE:
         if (run->step % 100 == 0) {
+            GrStatus fs = gr_kick_flush(sim, err);
+            if (fs != GR_OK) {
+                *fail = fs;
+                return "error";
+            }
             long n = gr_count_grains(sim, NULL);
             double ke = gr_kinetic_energy(sim);
             const GrPiston *p = &sim->piston;
@@ -299,6 +319,10 @@ static GrStatus progress(GrSim *sim, const GrObserver *obs, ProgressClock *pc, i
     double interval = obs->progress_interval_s > 0 ? obs->progress_interval_s : 1.0;
     if (!final && now - pc->t_last < interval)
         return GR_OK;
+    /* the observer may look at the grains */
+    GrStatus fs = gr_kick_flush(sim, err);
+    if (fs != GR_OK)
+        return fs;
     double total = 0, done = 0;
     for (int k = 0; k < sim->scene.nstages; k++) {
         double w = stage_weight(sim->scene.stages[k].type);
@@ -336,7 +360,18 @@ static GrStatus progress(GrSim *sim, const GrObserver *obs, ProgressClock *pc, i
     return gr_observer_said(obs->on_progress(obs->user, &p, err), err);
 }
 
+static GrStatus run_stages(GrSim *sim, const GrObserver *obs, long limit, GrError *err);
+
+/* The run, and its state left whole: no kick pending for the caller. */
 GrStatus gr_stages_run(GrSim *sim, const GrObserver *obs, long limit, GrError *err)
+{
+    GrStatus s = run_stages(sim, obs, limit, err);
+    if (s != GR_OK)
+        return s;
+    return gr_kick_flush(sim, err);
+}
+
+static GrStatus run_stages(GrSim *sim, const GrObserver *obs, long limit, GrError *err)
 {
     GrRun *run = &sim->run;
     const GrOutputs *out = &sim->scene.outputs;
@@ -389,6 +424,7 @@ GrStatus gr_stages_run(GrSim *sim, const GrObserver *obs, long limit, GrError *e
             return s;
         run->particle_steps += (double)sim->s.n;
         done++;
+        const double t_out = gr_wall_seconds();
 
         if (out->series_interval <= 0 || run->time >= run->next_series - 0.5 * sim->dt) {
             s = series_sample(sim, obs, err);
@@ -432,6 +468,7 @@ GrStatus gr_stages_run(GrSim *sim, const GrObserver *obs, long limit, GrError *e
             run->stage++;
             run->stage_begun = 0;
         }
+        sim->pipe_s[GR_PIPE_OUTPUT] += gr_wall_seconds() - t_out;
     }
     if (run->stage >= sim->scene.nstages && limit < 0) {
         s = series_sample(sim, obs, err);

@@ -1,5 +1,7 @@
-/* One time step as a timed pipeline: integrate (first half), neighbours when
- * needed, forces, checks, integrate (second half). */
+/* One time step as a timed pipeline: integrate (the last step's pending
+ * second half kick, this step's first and the drift, in one pass), neighbours
+ * when needed, forces, checks; the grains' second half kick is left pending
+ * (gr_kick_flush). */
 #include <math.h>
 #include <stddef.h>
 #include <time.h>
@@ -15,8 +17,7 @@ double gr_wall_seconds(void)
 
 const char *gr_pipe_name(int pipe)
 {
-    static const char *names[GR_PIPE_COUNT] = {"neighbours", "pairs", "walls", "integrate",
-                                               "measure"};
+    static const char *names[GR_PIPE_COUNT] = {"neighbours", "forces", "integrate", "output"};
     return pipe >= 0 && pipe < GR_PIPE_COUNT ? names[pipe] : "?";
 }
 
@@ -25,7 +26,9 @@ GrStatus gr_step(GrSim *sim, GrError *err)
     double t0 = gr_wall_seconds();
     double d2, pdisp;
     long esc;
-    gr_integrate_first(sim, &d2, &pdisp, &esc);
+    GrStatus st = gr_integrate_first(sim, &d2, &pdisp, &esc, err);
+    if (st != GR_OK)
+        return st;
     if (esc >= 0)
         return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
                             "stage %s, step %ld, t = %.9g s: grain %lld went through the base "
@@ -35,7 +38,7 @@ GrStatus gr_step(GrSim *sim, GrError *err)
     double t1 = gr_wall_seconds();
     double half = 0.5 * sim->skin;
     if (sim->force_rebuild || d2 > half * half || pdisp > half) {
-        GrStatus st = gr_neigh_rebuild(sim, err);
+        st = gr_neigh_rebuild(sim, err);
         if (st != GR_OK)
             return st;
     }
@@ -55,7 +58,7 @@ GrStatus gr_step(GrSim *sim, GrError *err)
     }
     if (sim->max_overlap > sim->run.max_overlap_acc)
         sim->run.max_overlap_acc = sim->max_overlap;
-    GrStatus st = gr_integrate_second(sim, err);
+    st = gr_integrate_second(sim, err);
     if (st != GR_OK)
         return st;
     sim->run.step++;
@@ -63,6 +66,6 @@ GrStatus gr_step(GrSim *sim, GrError *err)
     double t4 = gr_wall_seconds();
     sim->pipe_s[GR_PIPE_INTEGRATE] += (t1 - t0) + (t4 - t3);
     sim->pipe_s[GR_PIPE_NEIGHBOURS] += t2 - t1;
-    sim->pipe_s[GR_PIPE_PAIRS] += t3 - t2;
+    sim->pipe_s[GR_PIPE_FORCES] += t3 - t2;
     return GR_OK;
 }

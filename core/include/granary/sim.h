@@ -126,11 +126,10 @@ typedef struct GrProgress {
 
 /* Pipeline stages of one step, timed into GrProgress.stage_seconds. */
 enum {
-    GR_PIPE_NEIGHBOURS,
-    GR_PIPE_PAIRS,
-    GR_PIPE_WALLS,
-    GR_PIPE_INTEGRATE,
-    GR_PIPE_MEASURE,
+    GR_PIPE_NEIGHBOURS, /* rebuilds: sort, cells, pairs, carried histories */
+    GR_PIPE_FORCES,     /* grain-grain and grain-wall contacts */
+    GR_PIPE_INTEGRATE,  /* both half kicks and the drift */
+    GR_PIPE_OUTPUT,     /* samples, fields, snapshots, stage checks, callbacks */
     GR_PIPE_COUNT
 };
 const char *gr_pipe_name(int pipe);
@@ -192,6 +191,8 @@ int gr_sim_piston(const GrSim *sim, double *z, double *v, double *force);
 double gr_sim_kinetic_energy(const GrSim *sim); /* J */
 double gr_sim_max_overlap(const GrSim *sim);    /* fraction of d, in the last force pass */
 long gr_sim_contact_count(const GrSim *sim);
+/* Wall seconds spent in each pipeline part since the simulation was made. */
+void gr_sim_pipe_seconds(const GrSim *sim, double out[GR_PIPE_COUNT]);
 /* Vertical force of grains on a wall (N) in the last force pass. */
 double gr_sim_wall_force_z(const GrSim *sim, int wall);
 /* Total force vector on a wall. */
