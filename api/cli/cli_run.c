@@ -219,6 +219,10 @@ static void print_summary(RunCtx *c, const char *path, double wall, const GrSim 
     /* where the time went: what a user tuning the skin or the outputs looks at */
     double part[GR_PIPE_COUNT];
     gr_sim_pipe_seconds(sim, part);
+    size_t mem = gr_sim_memory_bytes(sim);
+    long ng = gr_sim_scene(sim)->grains.n + gr_sim_scene(sim)->fill.count;
+    printf("engine memory          %.1f MB (%.0f bytes per grain)\n", (double)mem / 1e6,
+           ng > 0 ? (double)mem / (double)ng : 0.0);
     printf("time per part          ");
     for (int k = 0; k < GR_PIPE_COUNT; k++)
         printf("%s%s %.2f s", k ? ", " : "", gr_pipe_name(k), part[k]);

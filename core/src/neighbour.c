@@ -19,6 +19,21 @@
 
 #define MAX_SLABS 64
 
+/* Room for a rebuild's temporary arrays: the force pass's contact buffer,
+ * which holds nothing between force passes, when it is big enough; else a
+ * buffer of its own, freed at the end of the rebuild. */
+static void *rebuild_scratch(GrNeigh *nb, size_t bytes)
+{
+    if (nb->cont && (size_t)nb->cap * sizeof *nb->cont >= bytes)
+        return nb->cont;
+    if ((size_t)nb->scratch_cap < bytes) {
+        free(nb->scratch);
+        nb->scratch = malloc(bytes);
+        nb->scratch_cap = nb->scratch ? (long)bytes : 0;
+    }
+    return nb->scratch;
+}
+
 static int grow(void **p, long *cap, long need, size_t size)
 {
     if (need <= *cap)
@@ -48,8 +63,6 @@ void gr_neigh_free(GrNeigh *nb)
     free(nb->inverse);
     free(nb->cellof);
     free(nb->scratch);
-    for (int t = 0; t < GR_MAX_OWNERS; t++)
-        free(nb->tbuf[t]);
     memset(nb, 0, sizeof *nb);
 }
 
@@ -166,7 +179,7 @@ static inline long cell_of(const GrNeigh *nb, const GrV4 *p)
 #define GATHER(type, arr)                                                                          \
     do {                                                                                           \
         if (arr) {                                                                                 \
-            type *tmp_ = (type *)nb->scratch;                                                      \
+            type *tmp_ = (type *)tmp;                                                              \
             _Pragma("omp parallel for num_threads(nt) if (n > 20000)") for (long k = 0; k < n;     \
                                                                             k++) tmp_[k] =         \
                 (arr)[nb->order[k]];                                                               \
@@ -175,7 +188,7 @@ static inline long cell_of(const GrNeigh *nb, const GrV4 *p)
     } while (0)
 
 /* Counting sort by cell (stable), dropping departed grains. */
-static void sort_grains(GrSim *sim)
+static GrStatus sort_grains(GrSim *sim, GrError *err)
 {
     GrStore *s = &sim->s;
     GrNeigh *nb = &sim->nb;
@@ -211,6 +224,9 @@ static void sort_grains(GrSim *sim)
         nb->inverse[nb->order[k]] = (int32_t)k;
 
     int nt = sim->threads;
+    void *tmp = rebuild_scratch(nb, (size_t)(n > 0 ? n : 1) * sizeof(GrV4));
+    if (!tmp)
+        return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the sort's buffer");
     GATHER(GrV4, s->pos);
     GATHER(GrV4, s->vel);
     GATHER(GrV4, s->omg);
@@ -224,6 +240,7 @@ static void sort_grains(GrSim *sim)
         s->ref[3 * k + 1] = (float)s->pos[k].y;
         s->ref[3 * k + 2] = (float)s->pos[k].z;
     }
+    return GR_OK;
 }
 
 /* Slabs: whole z-layers of cells, balanced by grain count, independent of the
@@ -306,8 +323,10 @@ static inline long scan_pairs(const GrSim *sim, const GrV4 pi, int nr, const int
 }
 
 /* One scan of the cells: each thread lists the pairs of a contiguous range of
- * grains into its own buffer, then the buffers are copied into the CSR list
- * at offsets known from the counts. */
+ * grains into its own region of a scratch buffer, then the regions are copied
+ * into the CSR list at offsets known from the counts. A region that fills up
+ * makes the scan run again with twice the room (only when the list grew a
+ * lot, or at the first build, whose guess is 8 pairs per grain). */
 static GrStatus build_pairs(GrSim *sim, GrError *err)
 {
     GrNeigh *nb = &sim->nb;
@@ -321,73 +340,87 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
     nb->start_cap = cap_start;
     nb->start[0] = 0;
     long used[GR_MAX_OWNERS];
-    int nomem = 0;
-#pragma omp parallel num_threads(nt) reduction(| : nomem)
-    {
-        const int t = omp_get_thread_num();
-        const long i0 = n * t / nt, i1 = n * (t + 1) / nt;
-        long u = 0;
-        for (long i = i0; i < i1; i++) {
-            const GrV4 pi = sim->s.pos[i];
-            int32_t b[14], e[14];
-            long room;
-            int nr = candidate_ranges(nb, i, &pi, b, e, &room);
-            if (u + room > nb->tcap[t]) {
-                long ncap = (u + room) + (u + room) / 2 + 4096;
-                int32_t *nbuf = realloc(nb->tbuf[t], (size_t)ncap * sizeof *nbuf);
-                if (!nbuf) {
-                    nomem = 1;
+    size_t bytes = (size_t)(8 * n + 4096) * sizeof(int32_t);
+    if (nb->cont && (size_t)nb->cap * sizeof *nb->cont > bytes)
+        bytes = (size_t)nb->cap * sizeof *nb->cont;
+    int32_t *buf;
+    long region;
+    for (;;) {
+        buf = rebuild_scratch(nb, bytes);
+        if (!buf)
+            return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the neighbour scan");
+        region = (long)(bytes / sizeof(int32_t)) / nt;
+        int full = 0;
+#pragma omp parallel num_threads(nt) reduction(| : full)
+        {
+            const int t = omp_get_thread_num();
+            const long i0 = n * t / nt, i1 = n * (t + 1) / nt;
+            int32_t *out = buf + (long)t * region;
+            long u = 0;
+            for (long i = i0; i < i1; i++) {
+                const GrV4 pi = sim->s.pos[i];
+                int32_t b[14], e[14];
+                long room;
+                int nr = candidate_ranges(nb, i, &pi, b, e, &room);
+                if (u + room > region) {
+                    full = 1;
                     break;
                 }
-                nb->tbuf[t] = nbuf;
-                nb->tcap[t] = ncap;
+                long c = scan_pairs(sim, pi, nr, b, e, out + u);
+                nb->start[i + 1] = (int32_t)c;
+                u += c;
             }
-            long c = scan_pairs(sim, pi, nr, b, e, nb->tbuf[t] + u);
-            nb->start[i + 1] = (int32_t)c;
-            u += c;
+            used[t] = u;
         }
-        used[t] = u;
+        if (!full)
+            break;
+        bytes *= 2;
     }
-    if (nomem)
-        return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the neighbour scan");
     for (long i = 0; i < n; i++)
         nb->start[i + 1] += nb->start[i];
     long np = nb->start[n];
     long cap = nb->cap;
     if (np > cap || !nb->j) { /* never NULL: the fill pass offsets into it */
-        long ncap = np + np / 4 + 1024;
+        const int in_cont = buf == (int32_t *)nb->cont;
+        long ncap = np + np / 8 + 1024;
         int32_t *j = realloc(nb->j, (size_t)ncap * sizeof *j);
         if (j)
             nb->j = j;
-        double *xi = realloc(nb->xi, (size_t)ncap * 3 * sizeof *xi);
-        if (xi)
-            nb->xi = xi;
         /* the force pass's contact buffer grows here, with the list, never in
-         * the time loop */
+         * the time loop (realloc keeps the scan's regions in it) */
         GrContactRef *cont = realloc(nb->cont, (size_t)ncap * sizeof *cont);
         if (cont)
             nb->cont = cont;
         int32_t *pi = realloc(nb->pi, (size_t)ncap * sizeof *pi);
         if (pi)
             nb->pi = pi;
-        uint8_t *live = realloc(nb->live, (size_t)ncap);
-        if (live)
-            nb->live = live;
-        if (!j || !xi || !cont || !pi || !live)
+        int ok = j && cont && pi;
+        if (sim->rotation) { /* histories only with friction */
+            double *xi = realloc(nb->xi, (size_t)ncap * 3 * sizeof *xi);
+            if (xi)
+                nb->xi = xi;
+            uint8_t *live = realloc(nb->live, (size_t)ncap);
+            if (live)
+                nb->live = live;
+            ok = ok && xi && live;
+        }
+        if (!ok)
             return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld neighbour pairs", np);
         nb->cap = ncap;
+        if (in_cont)
+            buf = (int32_t *)nb->cont;
     }
 #pragma omp parallel num_threads(nt)
     {
         const int t = omp_get_thread_num();
         const long i0 = n * t / nt, i1 = n * (t + 1) / nt;
         if (used[t] > 0)
-            memcpy(nb->j + nb->start[i0], nb->tbuf[t], (size_t)used[t] * sizeof *nb->j);
+            memmove(nb->j + nb->start[i0], buf + (long)t * region, (size_t)used[t] * sizeof *nb->j);
         for (long i = i0; i < i1; i++)
             for (int32_t p = nb->start[i]; p < nb->start[i + 1]; p++)
                 nb->pi[p] = (int32_t)i;
     }
-    if (np > 0) {
+    if (np > 0 && sim->rotation) {
         memset(nb->xi, 0, (size_t)np * 3 * sizeof *nb->xi);
         memset(nb->live, 0, (size_t)np);
     }
@@ -575,7 +608,9 @@ GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err)
     st = make_grid(sim, err);
     if (st != GR_OK)
         return st;
-    sort_grains(sim);
+    st = sort_grains(sim, err);
+    if (st != GR_OK)
+        return st;
     cut_slabs(sim);
     st = build_pairs(sim, err);
     if (st != GR_OK)
@@ -584,6 +619,9 @@ GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err)
     if (st != GR_OK)
         return st;
     assign_owners(sim);
+    free(nb->scratch);
+    nb->scratch = NULL;
+    nb->scratch_cap = 0;
     sim->piston.z_ref = sim->piston.z;
     sim->force_rebuild = 0;
     nb->rebuilds++;

@@ -147,10 +147,9 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, GrError *err)
     nb->order = malloc((size_t)(cap + 1) * sizeof *nb->order);
     nb->inverse = malloc((size_t)(cap + 1) * sizeof *nb->inverse);
     nb->cellof = malloc((size_t)(cap + 1) * sizeof *nb->cellof);
-    nb->scratch = malloc((size_t)(cap + 1) * sizeof(GrV4));
     sim->exit_time = malloc((size_t)(cap + 1) * sizeof *sim->exit_time);
     sim->exits_cap = cap;
-    if (!nb->order || !nb->inverse || !nb->cellof || !nb->scratch || !sim->exit_time ||
+    if (!nb->order || !nb->inverse || !nb->cellof || !sim->exit_time ||
         gr_store_reserve(&sim->s, cap, sim->rotation, err) != GR_OK) {
         gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the engine for %ld grains", cap);
         gr_sim_free(sim);
@@ -347,4 +346,24 @@ void gr_sim_wall_force(const GrSim *sim, int wall, double f[3])
 GrPackingInfo gr_sim_packing_info(const GrSim *sim)
 {
     return gr_packing_measure(sim);
+}
+
+size_t gr_sim_memory_bytes(const GrSim *sim)
+{
+    const GrStore *s = &sim->s;
+    const GrNeigh *nb = &sim->nb;
+    size_t per_grain = 3 * sizeof(GrV4) + 3 * sizeof(float) + sizeof(int64_t) + sizeof(int32_t);
+    if (s->omg)
+        per_grain += 2 * sizeof(GrV4);
+    /* the sort's order, inverse and cell index, and the exit times */
+    per_grain += 3 * sizeof(int32_t) + sizeof(double);
+    size_t b = (size_t)s->cap * per_grain + (size_t)nb->scratch_cap;
+    size_t per_pair = 2 * sizeof(int32_t) + sizeof(GrContactRef);
+    if (nb->xi)
+        per_pair += 3 * sizeof(double) + sizeof(uint8_t);
+    b += (size_t)nb->cap * per_pair + (size_t)nb->start_cap * sizeof(int32_t);
+    b += (size_t)nb->cells_cap * sizeof(int32_t);
+    b += (size_t)nb->hits_cap * sizeof(GrWallHit) + (size_t)nb->wcarry_cap * sizeof(GrWallHit);
+    b += (size_t)nb->carry_cap * sizeof(GrCarry);
+    return b;
 }

@@ -117,8 +117,6 @@ typedef struct GrNeigh {
     int32_t *cellof;
     void *scratch;
     long scratch_cap;
-    int32_t *tbuf[GR_MAX_OWNERS]; /* per thread: the pairs it found in the last scan */
-    long tcap[GR_MAX_OWNERS];
     long rebuilds;
     int restored; /* carries were set by gr_sim_restore: keep them */
 } GrNeigh;

@@ -7,6 +7,7 @@
 #ifndef GRANARY_SIM_H
 #define GRANARY_SIM_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 #include "granary/error.h"
@@ -193,6 +194,9 @@ double gr_sim_max_overlap(const GrSim *sim);    /* fraction of d, in the last fo
 long gr_sim_contact_count(const GrSim *sim);
 /* Wall seconds spent in each pipeline part since the simulation was made. */
 void gr_sim_pipe_seconds(const GrSim *sim, double out[GR_PIPE_COUNT]);
+/* Bytes the engine holds for grains, neighbour list, contact histories and
+ * scratch (not the scene, nor output buffers). */
+size_t gr_sim_memory_bytes(const GrSim *sim);
 /* Vertical force of grains on a wall (N) in the last force pass. */
 double gr_sim_wall_force_z(const GrSim *sim, int wall);
 /* Total force vector on a wall. */
