@@ -71,7 +71,8 @@ GR_CHUNK_KERNEL(chunk_nrm_poly, 0, 0)
  * changes, and subtracts those on j at once, exactly as a single loop over
  * the pairs would: the sums, and so the bits, do not depend on the chunking. */
 static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k, const int rot,
-                                                              const int vir, SlabStat *st)
+                                                              const int vir, SlabStat *st,
+                                                              GrContactRef *restrict cont)
 {
     GrStore *s = &sim->s;
     GrNeigh *nb = &sim->nb;
@@ -89,7 +90,6 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
 
     /* pass A: which pairs touch */
     const int32_t i0 = nb->slab_start[k], i1 = nb->slab_start[k + 1];
-    GrContactRef *cont = nb->cont + nb->start[i0];
     /* the list's arrays in locals: stores through cont and xi could alias the
      * pointers in *nb, which would otherwise be reloaded at every pair */
     const int32_t *restrict pair_i = nb->pi, *restrict pair_j = nb->j;
@@ -294,7 +294,7 @@ static inline __attribute__((always_inline)) void run_slabs(GrSim *sim, const in
         /* the same colour order as with threads: the same sums */
         for (int phase = 0; phase < 2; phase++)
             for (int k = phase; k < nb->nslab; k += 2)
-                slab_forces(sim, k, rot, vir, &st[k]);
+                slab_forces(sim, k, rot, vir, &st[k], sim->nb.cont[0]);
         return;
     }
 #pragma omp parallel num_threads(nt)
@@ -303,7 +303,7 @@ static inline __attribute__((always_inline)) void run_slabs(GrSim *sim, const in
         const int k0 = nb->own[t], k1 = nb->own[t + 1];
         for (int phase = 0; phase < 2; phase++) {
             for (int k = k0 + ((k0 & 1) != phase); k < k1; k += 2)
-                slab_forces(sim, k, rot, vir, &st[k]);
+                slab_forces(sim, k, rot, vir, &st[k], nb->cont[t]);
             if (phase == 0) {
 #pragma omp barrier
             }

@@ -19,13 +19,14 @@
 
 #define MAX_SLABS 64
 
-/* Room for a rebuild's temporary arrays: the force pass's contact buffer,
- * which holds nothing between force passes, when it is big enough; else a
- * buffer of its own, freed at the end of the rebuild. */
+/* Room for a rebuild's temporary arrays: the histories' array, whose live
+ * entries are in the carry buffer by then (collect_carry) and which is
+ * cleared after the scan anyway, when it is big enough; else a buffer of its
+ * own, freed at the end of the rebuild. */
 static void *rebuild_scratch(GrNeigh *nb, size_t bytes)
 {
-    if (nb->cont && (size_t)nb->cap * sizeof *nb->cont >= bytes)
-        return nb->cont;
+    if (nb->xi && (size_t)nb->cap * 3 * sizeof *nb->xi >= bytes)
+        return nb->xi;
     if ((size_t)nb->scratch_cap < bytes) {
         free(nb->scratch);
         nb->scratch = malloc(bytes);
@@ -54,7 +55,8 @@ void gr_neigh_free(GrNeigh *nb)
     free(nb->xi);
     free(nb->live);
     free(nb->pi);
-    free(nb->cont);
+    for (int t = 0; t < GR_MAX_OWNERS; t++)
+        free(nb->cont[t]);
     free(nb->cell_start);
     free(nb->hits);
     free(nb->carry);
@@ -341,8 +343,8 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
     nb->start[0] = 0;
     long used[GR_MAX_OWNERS];
     size_t bytes = (size_t)(8 * n + 4096) * sizeof(int32_t);
-    if (nb->cont && (size_t)nb->cap * sizeof *nb->cont > bytes)
-        bytes = (size_t)nb->cap * sizeof *nb->cont;
+    if (nb->xi && (size_t)nb->cap * 3 * sizeof *nb->xi > bytes)
+        bytes = (size_t)nb->cap * 3 * sizeof *nb->xi;
     int32_t *buf;
     long region;
     for (;;) {
@@ -381,21 +383,17 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
     long np = nb->start[n];
     long cap = nb->cap;
     if (np > cap || !nb->j) { /* never NULL: the fill pass offsets into it */
-        const int in_cont = buf == (int32_t *)nb->cont;
+        const int in_xi = buf == (int32_t *)(void *)nb->xi;
         long ncap = np + np / 8 + 1024;
         int32_t *j = realloc(nb->j, (size_t)ncap * sizeof *j);
         if (j)
             nb->j = j;
-        /* the force pass's contact buffer grows here, with the list, never in
-         * the time loop (realloc keeps the scan's regions in it) */
-        GrContactRef *cont = realloc(nb->cont, (size_t)ncap * sizeof *cont);
-        if (cont)
-            nb->cont = cont;
         int32_t *pi = realloc(nb->pi, (size_t)ncap * sizeof *pi);
         if (pi)
             nb->pi = pi;
-        int ok = j && cont && pi;
-        if (sim->rotation) { /* histories only with friction */
+        int ok = j && pi;
+        if (sim->rotation) { /* histories only with friction (realloc keeps the scan's
+                              * regions in it) */
             double *xi = realloc(nb->xi, (size_t)ncap * 3 * sizeof *xi);
             if (xi)
                 nb->xi = xi;
@@ -407,8 +405,8 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
         if (!ok)
             return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld neighbour pairs", np);
         nb->cap = ncap;
-        if (in_cont)
-            buf = (int32_t *)nb->cont;
+        if (in_xi)
+            buf = (int32_t *)(void *)nb->xi;
     }
 #pragma omp parallel num_threads(nt)
     {
@@ -599,6 +597,26 @@ static void assign_owners(GrSim *sim)
     }
 }
 
+/* Each thread's contact buffer holds the contacts of one slab at a time: room
+ * for the pairs of its largest slab, a small fraction of the list that stays
+ * in the core's cache. */
+static GrStatus size_contact_buffers(GrSim *sim, GrError *err)
+{
+    GrNeigh *nb = &sim->nb;
+    int nt = nb->nown > 1 ? nb->nown : 1;
+    for (int t = 0; t < nt; t++) {
+        int k0 = nb->nown > 1 ? nb->own[t] : 0, k1 = nb->nown > 1 ? nb->own[t + 1] : nb->nslab;
+        long need = 1;
+        for (int k = k0; k < k1; k++) {
+            long np = nb->start[nb->slab_start[k + 1]] - nb->start[nb->slab_start[k]];
+            need = np > need ? np : need;
+        }
+        if (!grow((void **)&nb->cont[t], &nb->cont_cap[t], need, sizeof *nb->cont[t]))
+            return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the contact buffers");
+    }
+    return GR_OK;
+}
+
 GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err)
 {
     GrNeigh *nb = &sim->nb;
@@ -619,6 +637,9 @@ GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err)
     if (st != GR_OK)
         return st;
     assign_owners(sim);
+    st = size_contact_buffers(sim, err);
+    if (st != GR_OK)
+        return st;
     free(nb->scratch);
     nb->scratch = NULL;
     nb->scratch_cap = 0;

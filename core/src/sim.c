@@ -358,10 +358,12 @@ size_t gr_sim_memory_bytes(const GrSim *sim)
     /* the sort's order, inverse and cell index, and the exit times */
     per_grain += 3 * sizeof(int32_t) + sizeof(double);
     size_t b = (size_t)s->cap * per_grain + (size_t)nb->scratch_cap;
-    size_t per_pair = 2 * sizeof(int32_t) + sizeof(GrContactRef);
+    size_t per_pair = 2 * sizeof(int32_t);
     if (nb->xi)
         per_pair += 3 * sizeof(double) + sizeof(uint8_t);
     b += (size_t)nb->cap * per_pair + (size_t)nb->start_cap * sizeof(int32_t);
+    for (int t = 0; t < GR_MAX_OWNERS; t++)
+        b += (size_t)nb->cont_cap[t] * sizeof(GrContactRef);
     b += (size_t)nb->cells_cap * sizeof(int32_t);
     b += (size_t)nb->hits_cap * sizeof(GrWallHit) + (size_t)nb->wcarry_cap * sizeof(GrWallHit);
     b += (size_t)nb->carry_cap * sizeof(GrCarry);

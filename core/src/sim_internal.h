@@ -61,9 +61,9 @@ typedef struct GrCarry {
 } GrCarry;
 
 /* A grain-grain pair found in contact by the force pass: grains i < j and the
- * pair's index p in the neighbour list (for its history). Each slab writes
- * its contacts into its own range of GrNeigh.cont (the range of its pairs),
- * so the buffer needs no more room than the list and no locking. */
+ * pair's index p in the neighbour list (for its history). A thread lists the
+ * contacts of one slab at a time in its own buffer (GrNeigh.cont), with room
+ * for the slab's pairs: no locking, and a buffer that stays in cache. */
 typedef struct GrContactRef {
     int32_t i, j, p;
 } GrContactRef;
@@ -80,10 +80,11 @@ typedef struct GrNeigh {
     /* half list in CSR form: pairs (i, j > i) */
     int32_t *start; /* n + 1 */
     int32_t *j;
-    double *xi;         /* 3 per pair */
-    uint8_t *live;      /* per pair: touched in the last force pass (its xi may be non-zero) */
-    int32_t *pi;        /* i of each pair: the force pass walks the pairs flat */
-    GrContactRef *cont; /* the force pass's contact buffer: room for every pair */
+    double *xi;    /* 3 per pair */
+    uint8_t *live; /* per pair: touched in the last force pass (its xi may be non-zero) */
+    int32_t *pi;   /* i of each pair: the force pass walks the pairs flat */
+    GrContactRef *cont[GR_MAX_OWNERS]; /* per thread: the contacts of the slab at hand */
+    long cont_cap[GR_MAX_OWNERS];
     long npairs, cap;
     long start_cap;
     long nlist_grains; /* grains present when the list was built */
