@@ -19,14 +19,18 @@
 
 #define MAX_SLABS 64
 
-/* Room for a rebuild's temporary arrays: the histories' array, whose live
- * entries are in the carry buffer by then (collect_carry) and which is
- * cleared after the scan anyway, when it is big enough; else a buffer of its
- * own, freed at the end of the rebuild. */
+/* Room for a rebuild's temporary arrays: the histories' array past the
+ * carried histories compacted at its front (collect_carry), when it is big
+ * enough; else a buffer of its own, freed at the end of the rebuild. */
+static size_t xi_room(const GrNeigh *nb)
+{
+    return nb->xi ? (size_t)(nb->cap - nb->ncarry) * 3 * sizeof *nb->xi : 0;
+}
+
 static void *rebuild_scratch(GrNeigh *nb, size_t bytes)
 {
-    if (nb->xi && (size_t)nb->cap * 3 * sizeof *nb->xi >= bytes)
-        return nb->xi;
+    if (xi_room(nb) >= bytes)
+        return nb->xi + 3 * nb->ncarry;
     if ((size_t)nb->scratch_cap < bytes) {
         free(nb->scratch);
         nb->scratch = malloc(bytes);
@@ -59,7 +63,6 @@ void gr_neigh_free(GrNeigh *nb)
         free(nb->cont[t]);
     free(nb->cell_start);
     free(nb->hits);
-    free(nb->carry);
     free(nb->wcarry);
     free(nb->order);
     free(nb->inverse);
@@ -68,7 +71,11 @@ void gr_neigh_free(GrNeigh *nb)
     memset(nb, 0, sizeof *nb);
 }
 
-/* Histories of the current lists, in the current grain order. */
+/* The live contact histories, compacted in place to the front of the list's
+ * own arrays: carry c is the pair (pi[c], j[c]) of grains in the current
+ * order with history xi[c]. Entry c is written after entry k >= c was read,
+ * so nothing is overwritten unread, and the carries cost no memory of their
+ * own. */
 static GrStatus collect_carry(GrSim *sim, GrError *err)
 {
     GrNeigh *nb = &sim->nb;
@@ -78,22 +85,20 @@ static GrStatus collect_carry(GrSim *sim, GrError *err)
         return GR_OK;
     }
     nb->ncarry = 0;
-    if (nb->start && sim->rotation) {
-        long live = 0;
-        /* a pair not live has a zero history (forces.c) */
-        for (long k = 0; k < nb->npairs; k++)
-            live += nb->live[k] &&
-                    (nb->xi[3 * k] != 0 || nb->xi[3 * k + 1] != 0 || nb->xi[3 * k + 2] != 0);
-        if (!grow((void **)&nb->carry, &nb->carry_cap, live, sizeof *nb->carry))
-            return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate contact histories");
+    if (nb->start && nb->npairs > 0 && sim->rotation) {
         long c = 0;
-        /* only grains that were in the list when it was built have entries */
+        /* only grains that were in the list when it was built have entries;
+         * a pair not live has a zero history (forces.c) */
         long nlist = nb->nlist_grains;
         for (long i = 0; i < nlist && i < n; i++) {
             for (int32_t k = nb->start[i]; k < nb->start[i + 1]; k++) {
-                const double *x = &nb->xi[3 * k];
-                if (nb->live[k] && (x[0] != 0 || x[1] != 0 || x[2] != 0)) {
-                    nb->carry[c] = (GrCarry){(int32_t)i, nb->j[k], {x[0], x[1], x[2]}};
+                const double x0 = nb->xi[3 * k], x1 = nb->xi[3 * k + 1], x2 = nb->xi[3 * k + 2];
+                if (nb->live[k] && (x0 != 0 || x1 != 0 || x2 != 0)) {
+                    nb->pi[c] = (int32_t)i;
+                    nb->j[c] = nb->j[k];
+                    nb->xi[3 * c] = x0;
+                    nb->xi[3 * c + 1] = x1;
+                    nb->xi[3 * c + 2] = x2;
                     c++;
                 }
             }
@@ -324,6 +329,99 @@ static inline long scan_pairs(const GrSim *sim, const GrV4 pi, int nr, const int
     return count;
 }
 
+/* Where each carried history goes in the new list: its grains mapped to the
+ * new order, its pair found by bisection among the new pairs of its first
+ * grain (still in the scan's regions: thread t's grains [n t / nt,
+ * n (t+1) / nt) from buf + t region). The new index replaces pi[c], -1 when
+ * the pair is gone; a pair whose grains swapped order takes the history with
+ * its sign flipped. */
+static void place_carries(GrSim *sim, const int32_t *buf, long region, int nt)
+{
+    GrNeigh *nb = &sim->nb;
+    const long n = sim->s.n;
+    const int32_t *inv = nb->inverse;
+#pragma omp parallel for num_threads(nt) if (nb->ncarry > 20000)
+    for (long c = 0; c < nb->ncarry; c++) {
+        int32_t a = inv[nb->pi[c]], b = inv[nb->j[c]];
+        nb->pi[c] = -1;
+        if (a < 0 || b < 0)
+            continue;
+        double sgn = 1.0;
+        if (a > b) {
+            int32_t t = a;
+            a = b;
+            b = t;
+            sgn = -1.0;
+        }
+        /* the thread whose range holds a */
+        int t = (int)(((long)a * nt) / n);
+        while (t + 1 < nt && n * (t + 1) / nt <= a)
+            t++;
+        while (t > 0 && n * t / nt > a)
+            t--;
+        const long i0 = n * t / nt;
+        const int32_t *js = buf + (long)t * region + (nb->start[a] - nb->start[i0]);
+        const int32_t cnt = nb->start[a + 1] - nb->start[a];
+        int32_t lo = 0, hi = cnt;
+        while (lo < hi) {
+            int32_t mid = lo + (hi - lo) / 2;
+            if (js[mid] < b)
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        if (lo < cnt && js[lo] == b) {
+            nb->pi[c] = nb->start[a] + lo;
+            double *x = &nb->xi[3 * c];
+            x[0] = sgn * x[0];
+            x[1] = sgn * x[1];
+            x[2] = sgn * x[2];
+        }
+    }
+}
+
+/* Moves carry c's history from xi[c] to its pair's slot pi[c] (a partial
+ * permutation: the slots are distinct), in place, following each chain
+ * through slots that still hold a carry not yet moved; then clears every slot
+ * that received none. live marks the slots that received one. */
+static void move_carries(GrNeigh *nb, long np)
+{
+    const long nc = nb->ncarry;
+    double *xi = nb->xi;
+    int32_t *to = nb->pi;
+    const int32_t done = -2;
+    if (np > 0)
+        memset(nb->live, 0, (size_t)np);
+    for (long c = 0; c < nc; c++) {
+        int32_t t = to[c];
+        if (t == done)
+            continue;
+        to[c] = done;
+        if (t < 0)
+            continue;
+        double v[3] = {xi[3 * c], xi[3 * c + 1], xi[3 * c + 2]};
+        for (;;) {
+            /* slot t may hold carry t, not moved yet: take it along */
+            int32_t next = t < nc ? to[t] : done;
+            double w[3] = {xi[3 * t], xi[3 * t + 1], xi[3 * t + 2]};
+            xi[3 * t] = v[0];
+            xi[3 * t + 1] = v[1];
+            xi[3 * t + 2] = v[2];
+            nb->live[t] = 1;
+            if (next == done)
+                break;
+            to[t] = done;
+            if (next < 0)
+                break;
+            memcpy(v, w, sizeof v);
+            t = next;
+        }
+    }
+    for (long p = 0; p < np; p++)
+        if (!nb->live[p])
+            xi[3 * p] = xi[3 * p + 1] = xi[3 * p + 2] = 0.0;
+}
+
 /* One scan of the cells: each thread lists the pairs of a contiguous range of
  * grains into its own region of a scratch buffer, then the regions are copied
  * into the CSR list at offsets known from the counts. A region that fills up
@@ -343,8 +441,8 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
     nb->start[0] = 0;
     long used[GR_MAX_OWNERS];
     size_t bytes = (size_t)(8 * n + 4096) * sizeof(int32_t);
-    if (nb->xi && (size_t)nb->cap * 3 * sizeof *nb->xi > bytes)
-        bytes = (size_t)nb->cap * 3 * sizeof *nb->xi;
+    if (xi_room(nb) > bytes)
+        bytes = xi_room(nb);
     int32_t *buf;
     long region;
     for (;;) {
@@ -383,7 +481,7 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
     long np = nb->start[n];
     long cap = nb->cap;
     if (np > cap || !nb->j) { /* never NULL: the fill pass offsets into it */
-        const int in_xi = buf == (int32_t *)(void *)nb->xi;
+        const int in_xi = nb->xi && buf == (int32_t *)(void *)(nb->xi + 3 * nb->ncarry);
         long ncap = np + np / 8 + 1024;
         int32_t *j = realloc(nb->j, (size_t)ncap * sizeof *j);
         if (j)
@@ -406,22 +504,23 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
             return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld neighbour pairs", np);
         nb->cap = ncap;
         if (in_xi)
-            buf = (int32_t *)(void *)nb->xi;
+            buf = (int32_t *)(void *)(nb->xi + 3 * nb->ncarry);
     }
+    place_carries(sim, buf, region, nt);
 #pragma omp parallel num_threads(nt)
     {
         const int t = omp_get_thread_num();
-        const long i0 = n * t / nt, i1 = n * (t + 1) / nt;
+        const long i0 = n * t / nt;
         if (used[t] > 0)
             memmove(nb->j + nb->start[i0], buf + (long)t * region, (size_t)used[t] * sizeof *nb->j);
-        for (long i = i0; i < i1; i++)
-            for (int32_t p = nb->start[i]; p < nb->start[i + 1]; p++)
-                nb->pi[p] = (int32_t)i;
     }
-    if (np > 0 && sim->rotation) {
-        memset(nb->xi, 0, (size_t)np * 3 * sizeof *nb->xi);
-        memset(nb->live, 0, (size_t)np);
-    }
+    if (sim->rotation)
+        move_carries(nb, np);
+#pragma omp parallel for schedule(static) num_threads(nt)
+    for (long i = 0; i < n; i++)
+        for (int32_t p = nb->start[i]; p < nb->start[i + 1]; p++)
+            nb->pi[p] = (int32_t)i;
+    nb->ncarry = 0;
     nb->npairs = np;
     nb->nlist_grains = n;
     /* one material: the force pass takes the pair coefficients as constants */
@@ -429,37 +528,6 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
     for (long i = 1; i < n && nb->one_mat >= 0; i++)
         if (sim->s.mat[i] != nb->one_mat)
             nb->one_mat = -1;
-
-    /* carried histories: map to the new order, find the pair by bisection */
-    const int32_t *inv = nb->inverse;
-#pragma omp parallel for num_threads(nt) if (nb->ncarry > 20000)
-    for (long k = 0; k < nb->ncarry; k++) {
-        const GrCarry *c = &nb->carry[k];
-        int32_t a = inv[c->a], b = inv[c->b];
-        if (a < 0 || b < 0)
-            continue;
-        double sgn = 1.0;
-        if (a > b) {
-            int32_t t = a;
-            a = b;
-            b = t;
-            sgn = -1.0;
-        }
-        int32_t lo = nb->start[a], hi = nb->start[a + 1];
-        while (lo < hi) {
-            int32_t mid = lo + (hi - lo) / 2;
-            if (nb->j[mid] < b)
-                lo = mid + 1;
-            else
-                hi = mid;
-        }
-        if (lo < nb->start[a + 1] && nb->j[lo] == b) {
-            nb->xi[3 * lo] = sgn * c->xi[0];
-            nb->xi[3 * lo + 1] = sgn * c->xi[1];
-            nb->xi[3 * lo + 2] = sgn * c->xi[2];
-            nb->live[lo] = 1;
-        }
-    }
     return GR_OK;
 }
 
@@ -614,6 +682,30 @@ static GrStatus size_contact_buffers(GrSim *sim, GrError *err)
         if (!grow((void **)&nb->cont[t], &nb->cont_cap[t], need, sizeof *nb->cont[t]))
             return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the contact buffers");
     }
+    return GR_OK;
+}
+
+GrStatus gr_neigh_reserve_carries(GrSim *sim, long n, GrError *err)
+{
+    GrNeigh *nb = &sim->nb;
+    long cap = n > 0 ? n : 1;
+    if (nb->cap >= cap && nb->j)
+        return GR_OK;
+    int32_t *j = realloc(nb->j, (size_t)cap * sizeof *j);
+    if (j)
+        nb->j = j;
+    int32_t *pi = realloc(nb->pi, (size_t)cap * sizeof *pi);
+    if (pi)
+        nb->pi = pi;
+    double *xi = realloc(nb->xi, (size_t)cap * 3 * sizeof *xi);
+    if (xi)
+        nb->xi = xi;
+    uint8_t *live = realloc(nb->live, (size_t)cap);
+    if (live)
+        nb->live = live;
+    if (!j || !pi || !xi || !live)
+        return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld contact histories", n);
+    nb->cap = cap;
     return GR_OK;
 }
 

@@ -366,6 +366,5 @@ size_t gr_sim_memory_bytes(const GrSim *sim)
         b += (size_t)nb->cont_cap[t] * sizeof(GrContactRef);
     b += (size_t)nb->cells_cap * sizeof(int32_t);
     b += (size_t)nb->hits_cap * sizeof(GrWallHit) + (size_t)nb->wcarry_cap * sizeof(GrWallHit);
-    b += (size_t)nb->carry_cap * sizeof(GrCarry);
     return b;
 }

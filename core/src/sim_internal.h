@@ -54,12 +54,6 @@ typedef struct GrStore {
     int32_t *mat;
 } GrStore;
 
-/* A grain-grain contact history waiting to be carried into a new list. */
-typedef struct GrCarry {
-    int32_t a, b; /* grain indices, a < b */
-    double xi[3];
-} GrCarry;
-
 /* A grain-grain pair found in contact by the force pass: grains i < j and the
  * pair's index p in the neighbour list (for its history). A thread lists the
  * contacts of one slab at a time in its own buffer (GrNeigh.cont), with room
@@ -108,8 +102,7 @@ typedef struct GrNeigh {
     long nhits, hits_cap;
     int32_t slab_hit_start[130];
     /* carried histories */
-    GrCarry *carry;
-    long ncarry, carry_cap;
+    long ncarry; /* histories waiting for the next list, at the front of pi, j, xi */
     GrWallHit *wcarry;
     long nwcarry, wcarry_cap;
     /* scratch for sorting */
@@ -212,6 +205,8 @@ long gr_store_add(GrSim *sim, const double x[3], const double v[3], const double
 
 /* neighbour.c */
 GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err);
+/* Room for n carried histories before the first rebuild (a restored state). */
+GrStatus gr_neigh_reserve_carries(GrSim *sim, long n, GrError *err);
 void gr_neigh_free(GrNeigh *nb);
 
 /* forces.c */

@@ -473,22 +473,20 @@ GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrSta
         memcpy(sim->exit_time, st->exit_time, (size_t)st->nexits * sizeof(double));
     sim->nexits = st->nexits;
 
-    /* Histories go through the carry buffers of the first rebuild, keyed by
+    /* Histories go in as the first rebuild's carries (neighbour.c), keyed by
      * index in the store order (which is the saved order). */
     int64_t maxid = -1;
     for (long i = 0; i < s->n; i++)
         maxid = s->id[i] > maxid ? s->id[i] : maxid;
     long *where = malloc((size_t)(maxid + 2) * sizeof *where);
     GrNeigh *nb = &sim->nb;
-    nb->carry = malloc((size_t)(st->npairs ? st->npairs : 1) * sizeof *nb->carry);
     nb->wcarry = malloc((size_t)(st->nwall ? st->nwall : 1) * sizeof *nb->wcarry);
-    if (!where || !nb->carry || !nb->wcarry) {
+    if (!where || !nb->wcarry || gr_neigh_reserve_carries(sim, st->npairs, err) != GR_OK) {
         free(where);
         gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the restored histories");
         gr_sim_free(sim);
         return NULL;
     }
-    nb->carry_cap = st->npairs ? st->npairs : 1;
     nb->wcarry_cap = st->nwall ? st->nwall : 1;
     for (int64_t k = 0; k <= maxid; k++)
         where[k] = -1;
@@ -499,10 +497,10 @@ GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrSta
         int64_t a = st->pair_a[k], b = st->pair_b[k];
         if (a < 0 || b < 0 || a > maxid || b > maxid || where[a] < 0 || where[b] < 0)
             continue;
-        nb->carry[c++] =
-            (GrCarry){(int32_t)where[a],
-                      (int32_t)where[b],
-                      {st->pair_xi[3 * k], st->pair_xi[3 * k + 1], st->pair_xi[3 * k + 2]}};
+        nb->pi[c] = (int32_t)where[a];
+        nb->j[c] = (int32_t)where[b];
+        memcpy(&nb->xi[3 * c], &st->pair_xi[3 * k], 3 * sizeof(double));
+        c++;
     }
     nb->ncarry = c;
     c = 0;
