@@ -224,8 +224,13 @@ static void print_summary(RunCtx *c, const char *path, double wall, const GrSim 
     printf("engine memory          %.1f MB (%.0f bytes per grain)\n", (double)mem / 1e6,
            ng > 0 ? (double)mem / (double)ng : 0.0);
     printf("time per part          ");
-    for (int k = 0; k < GR_PIPE_COUNT; k++)
+    for (int k = 0; k < GR_PIPE_COUNT; k++) {
+        if (k == GR_PIPE_WALLS)
+            continue;
         printf("%s%s %.2f s", k ? ", " : "", gr_pipe_name(k), part[k]);
+        if (k == GR_PIPE_FORCES) /* thread-seconds within the force pass */
+            printf(" (walls %.2f s)", part[GR_PIPE_WALLS]);
+    }
     printf("\n");
 }
 

@@ -35,7 +35,8 @@ typedef struct SlabStat {
     double max_overlap;
     long max_grain;
     long contacts;
-    char pad[40]; /* one cache line per slab */
+    double wall_s; /* seconds in the slab's wall contacts */
+    char pad[32];  /* one cache line per slab */
 } SlabStat;
 
 /* The chunk kernels, one per variant, each compiled for AVX2 and for the
@@ -238,6 +239,7 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
     const long ncont = nc;
 
     /* wall contacts of this slab's grains */
+    const double tw = gr_wall_seconds();
     for (long h = nb->slab_hit_start[k]; h < nb->slab_hit_start[k + 1]; h++) {
         GrWallHit *hit = &nb->hits[h];
         long i = hit->grain;
@@ -280,6 +282,7 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
     st->max_overlap = maxov;
     st->max_grain = maxg;
     st->contacts = ncont;
+    st->wall_s = gr_wall_seconds() - tw;
 }
 
 /* Each thread works through the slabs of its own block (GrNeigh.own), even
@@ -334,6 +337,7 @@ void gr_forces(GrSim *sim)
             maxg = st[k].max_grain;
         }
         ncont += st[k].contacts;
+        sim->pipe_s[GR_PIPE_WALLS] += st[k].wall_s;
     }
     sim->max_overlap = maxov;
     sim->max_overlap_grain = maxg;

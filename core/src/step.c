@@ -17,7 +17,8 @@ double gr_wall_seconds(void)
 
 const char *gr_pipe_name(int pipe)
 {
-    static const char *names[GR_PIPE_COUNT] = {"neighbours", "forces", "integrate", "output"};
+    static const char *names[GR_PIPE_COUNT] = {"neighbours", "forces", "integrate", "output",
+                                               "walls"};
     return pipe >= 0 && pipe < GR_PIPE_COUNT ? names[pipe] : "?";
 }
 

@@ -131,6 +131,7 @@ enum {
     GR_PIPE_FORCES,     /* grain-grain and grain-wall contacts */
     GR_PIPE_INTEGRATE,  /* both half kicks and the drift */
     GR_PIPE_OUTPUT,     /* samples, fields, snapshots, stage checks, callbacks */
+    GR_PIPE_WALLS,      /* the grain-wall contacts within FORCES, summed over threads */
     GR_PIPE_COUNT
 };
 const char *gr_pipe_name(int pipe);
