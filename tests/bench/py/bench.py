@@ -29,6 +29,16 @@ N_GRAINS, RS, D_ORIFICE, D, RHO, DT = 14000, 0.01, 0.01, 0.001, 2500.0, 5e-6
 Z_VIEWS = {"D/2": D_ORIFICE / 2, "Ds/2": RS}
 BLOCK = (0.3, 0.7)  # the profiles' block: grains in the silo between these fractions of N
 TIMING_STEPS = 5000
+# Each timing configuration runs this many times and keeps its fastest run:
+# on a shared machine the slower repeats measure the neighbours' load, not
+# the code (both codes get the same treatment; the spread is reported).
+TIMING_REPEATS = 3
+
+
+def best_of(runs):
+    best = dict(max(runs, key=lambda r: r.get("particle_steps_per_s", 0)))
+    best["repeats"] = [r.get("particle_steps_per_s") for r in runs]
+    return best
 
 
 def save(out, part, data):
@@ -91,12 +101,15 @@ def liggghts_silo(args):
         tag = "t%d_%d%d%d" % (ranks, px, py, pz)
         if tag in timing and "timing" not in args.redo:
             continue
-        r = liggghts.run("silo_discharge.in", ranks,
-                         {"out": d, "px": px, "py": py, "pz": pz, "nsteps": TIMING_STEPS, "tag": tag},
-                         d, tag)
-        r.update(liggghts.loop_times(os.path.join(d, "discharge_%s.log" % tag), n0))
-        r["layout"] = "%d %d %d" % (px, py, pz)
-        timing[tag] = r
+        runs = []
+        for _ in range(TIMING_REPEATS):
+            r = liggghts.run("silo_discharge.in", ranks,
+                             {"out": d, "px": px, "py": py, "pz": pz, "nsteps": TIMING_STEPS,
+                              "tag": tag}, d, tag)
+            r.update(liggghts.loop_times(os.path.join(d, "discharge_%s.log" % tag), n0))
+            r["layout"] = "%d %d %d" % (px, py, pz)
+            runs.append(r)
+        timing[tag] = best_of(runs)
         res["timing"] = timing
         save(args.out, "liggghts_silo", res)
     best2 = max((v for v in timing.values() if v["ranks"] == 2), key=lambda v: v["particle_steps_per_s"])
@@ -166,9 +179,12 @@ def granary_silo(args, cli):
         tag = "t%d" % threads
         if tag in timing and "timing" not in args.redo:
             continue
-        r = granary.run(cli, timing_scene, os.path.join(d, "%s.h5" % tag), d, tag, threads)
-        r["steps"] = TIMING_STEPS
-        timing[tag] = r
+        runs = []
+        for _ in range(TIMING_REPEATS):
+            r = granary.run(cli, timing_scene, os.path.join(d, "%s.h5" % tag), d, tag, threads)
+            r["steps"] = TIMING_STEPS
+            runs.append(r)
+        timing[tag] = best_of(runs)
         res["timing"] = timing
         save(args.out, "granary_silo", res)
     if args.skip_full:
@@ -301,10 +317,11 @@ def sizes(args, cli):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("parts", nargs="*", default=["all"],
-                    help="liggghts granary contacts sizes dtstudy report all (default all)")
+                    help="liggghts granary contacts sizes dtstudy savings profile report all "
+                         "(default all)")
     ap.add_argument("--out", default=os.path.join(ROOT, "build-bench", "bench"))
     ap.add_argument("--redo", nargs="*", default=[],
-                    help="re-measure: prepare timing full sizes (the named steps)")
+                    help="re-measure: prepare timing full sizes savings profile (the named steps)")
     ap.add_argument("--max-size", type=int, default=300000, help="largest packing of the size runs")
     ap.add_argument("--dt-grains", type=int, default=N_GRAINS,
                     help="grains of the time-step study's silo (each of its 8 runs is a whole "
@@ -314,7 +331,8 @@ def main():
     args = ap.parse_args()
     parts = set(args.parts)
     if "all" in parts:
-        parts = {"liggghts", "granary", "contacts", "sizes", "dtstudy", "report"}
+        parts = {"liggghts", "granary", "contacts", "sizes", "dtstudy", "savings", "profile",
+                 "report"}
     cli = granary.find_cli(ROOT)
     if not cli:
         print("granary CLI not found (build it, or set GRANARY=path): Granary columns stay empty")
@@ -329,6 +347,18 @@ def main():
     if "dtstudy" in parts and cli:
         import dtstudy
         dtstudy.run(args, cli, args.dt_grains)
+    if ("savings" in parts or "profile" in parts) and cli:
+        timing_scene = os.path.join(args.out, "granary", "silo", "silo-bench-timing.json")
+        if not os.path.exists(timing_scene):
+            os.makedirs(os.path.dirname(timing_scene), exist_ok=True)
+            pos, vel = settled_state(args)
+            packings.write_scene(timing_scene, pos, TIMING_STEPS, DT, vel)
+        if "savings" in parts:
+            import savings
+            savings.run(args, cli, timing_scene)
+        if "profile" in parts:
+            import perfprofile
+            perfprofile.run(args, cli, timing_scene)
     if "report" in parts:
         import report
         report.write(args.out, os.path.join(BENCH, "RESULTS.md"))

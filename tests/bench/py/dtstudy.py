@@ -14,10 +14,12 @@ import granary
 import measure
 
 # (dt, Y): the first is the reference. dt/t_R at Y = 70 MPa: 2.5e-6 -> 0.15,
-# 5e-6 -> 0.31 (the paper's), 7.5e-6 -> 0.46, 1e-5 -> 0.62 (beyond the default
-# limit 0.5 t_R, run with check_dt off).
-RUNS = [(2.5e-6, 7e7), (5e-6, 7e7), (7.5e-6, 7e7), (1e-5, 7e7),
-        (1e-5, 7e6), (2e-5, 7e6), (2e-5, 7e5), (4e-5, 7e5)]
+# 5e-6 -> 0.31 (the paper's), 7.5e-6 -> 0.46, 1e-5 -> 0.62, 1.5e-5 -> 0.93,
+# 2e-5 -> 1.24 (all run with check_dt off, so the runs past the validator's
+# limit show what it guards against); softened Y likewise up to about t_R.
+RUNS = [(2.5e-6, 7e7), (5e-6, 7e7), (7.5e-6, 7e7), (1e-5, 7e7), (1.5e-5, 7e7), (2e-5, 7e7),
+        (1e-5, 7e6), (2e-5, 7e6), (3e-5, 7e6), (5e-5, 7e6),
+        (2e-5, 7e5), (4e-5, 7e5), (1e-4, 7e5)]
 
 
 def rayleigh_time(youngs, nu=0.25, rho=2500.0, r=0.0005):
@@ -51,7 +53,17 @@ def run(args, cli, grains=14000):
         with open(sp, "w") as f:
             json.dump(scene(dt, y, grains), f)
         h5 = os.path.join(d, tag + ".h5")
-        r = granary.run(cli, sp, h5, d, tag, 1)
+        try:
+            r = granary.run(cli, sp, h5, d, tag, 1)
+        except RuntimeError:
+            # the engine stopped the run (overlap, NaN, a grain through the
+            # base): keep its message, which is the point of the row
+            log = open(os.path.join(d, "stdout_%s.txt" % tag)).read().strip().splitlines()
+            msg = next((l for l in log if l.startswith("error:")), log[-1] if log else "failed")
+            res["runs"].append({"dt": dt, "youngs": y, "dt_over_tr": dt / rayleigh_time(y),
+                                "failed": msg})
+            save(args.out, "dtstudy", res)
+            continue
         t, _, in_silo = granary.read_series(h5)
         frames = list(granary.particle_frames(h5))
         _, pos0, _, rad0 = frames[0]
@@ -70,6 +82,8 @@ def run(args, cli, grains=14000):
         save(args.out, "dtstudy", res)
     ref = res["runs"][0]
     for r in res["runs"]:
+        if "failed" in r:
+            continue
         r["q_error"] = r["steady_rate"] / ref["steady_rate"] - 1
         for key, name in (("D/2", "vz_error_D2"), ("Ds/2", "vz_error_Ds2")):
             r[name] = measure.profile_difference(r["profiles"][key], ref["profiles"][key])["rms"]
@@ -83,14 +97,16 @@ def plot(res, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.5))
-    for r in res["runs"][1:]:
+    first = True
+    for r in [x for x in res["runs"][1:] if "failed" not in x]:
         label = "dt %.2g, Y %.0e" % (r["dt"], r["youngs"])
         ax[0].loglog(r["wall_per_sim"], abs(r["q_error"]) + 1e-6, "o")
         ax[0].annotate(label, (r["wall_per_sim"], abs(r["q_error"]) + 1e-6), fontsize=7)
         ax[1].loglog(r["wall_per_sim"], r["vz_error_D2"], "s", color="C0",
-                     label="z = D/2" if r is res["runs"][1] else None)
+                     label="z = D/2" if first else None)
         ax[1].loglog(r["wall_per_sim"], r["vz_error_Ds2"], "^", color="C1",
-                     label="z = Ds/2" if r is res["runs"][1] else None)
+                     label="z = Ds/2" if first else None)
+        first = False
     ax[0].set_xlabel("wall s per simulated s")
     ax[0].set_ylabel("|Q / Q_ref - 1|")
     ax[1].set_xlabel("wall s per simulated s")

@@ -12,6 +12,8 @@ from liggghts import cpu_seconds
 PSTEPS_RE = re.compile(r"particle-steps/s\s+([0-9.eE+-]+)")
 WALL_RE = re.compile(r"wall time\s+([0-9.eE+-]+) s")
 RSS_RE = re.compile(r"Maximum resident set size \(kbytes\): (\d+)")
+ENGINE_RE = re.compile(r"engine memory\s+([0-9.eE+-]+) MB \(([0-9.]+) bytes per grain\)")
+PARTS_RE = re.compile(r"time per part\s+(.*)")
 
 
 def find_cli(root):
@@ -48,6 +50,13 @@ def run(cli, scene, result, out_dir, tag, threads, extra=()):
     out["particle_steps_per_s"] = float(m.group(1)) if m else float("nan")
     m = WALL_RE.search(text)
     out["cli_wall_s"] = float(m.group(1)) if m else float("nan")
+    m = ENGINE_RE.search(text)
+    if m:
+        out["engine_mb"] = float(m.group(1))
+        out["engine_bytes_per_grain"] = float(m.group(2))
+    m = PARTS_RE.search(text)
+    if m:  # "neighbours 0.26 s, forces 3.12 s, ..."
+        out["parts_s"] = {k: float(v) for k, v in re.findall(r"(\w+) ([0-9.]+) s", m.group(1))}
     text = open(timing).read()
     m = RSS_RE.search(text)
     out["peak_rss_kb"] = int(m.group(1)) if m else None

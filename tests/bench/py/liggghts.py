@@ -76,8 +76,18 @@ def loop_times(log_path, atoms_before):
             seconds += t
             psteps += s * 0.5 * (prev + a)
             prev = a
-    return {"steps": steps, "loop_s": seconds, "particle_steps": psteps,
-            "particle_steps_per_s": psteps / seconds if seconds > 0 else float("nan")}
+    out = {"steps": steps, "loop_s": seconds, "particle_steps": psteps,
+           "particle_steps_per_s": psteps / seconds if seconds > 0 else float("nan")}
+    # LIGGGHTS' own breakdown of the last run: "Pair  time (%) = 13.7 (78.05)"
+    parts = {}
+    with open(log_path, errors="replace") as f:
+        for line in f:
+            m = re.match(r"(\w+)\s+time \(%\) = ([0-9.eE+-]+) \(([0-9.eE+-]+)\)", line)
+            if m:
+                parts[m.group(1).lower()] = float(m.group(3))
+    if parts:
+        out["parts_percent"] = parts
+    return out
 
 
 def read_series(path):

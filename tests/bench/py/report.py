@@ -171,6 +171,16 @@ def write(out, path):
                  "--skip-full --redo timing` on a quiet machine.\n" % (f(max(loads), "%.1f"), ncpu))
     if l2:
         w.append("LIGGGHTS 2-rank layout: `processors %s` (best of the layouts below).\n" % l2["layout"])
+    reps = [(name, r.get("repeats")) for name, r in
+            (("LIGGGHTS 1 rank", l1), ("LIGGGHTS 2 ranks", l2), ("Granary 1 thread", g1),
+             ("Granary 2 threads", g2)) if r and r.get("repeats")]
+    if reps:
+        w.append("Each configuration ran %d times in a row and the table keeps its fastest run "
+                 "(on a shared machine the slower ones measure the neighbours' load); all runs, "
+                 "particle-steps/s: %s.\n" % (len(reps[0][1]), "; ".join(
+                     "%s %s" % (n, ", ".join(f(x) for x in v)) for n, v in reps)))
+    if g1 and g2:
+        w.append("Granary 2 threads / 1 thread: %s.\n" % f(ratio(ps(g2), ps(g1)), "%.2f"))
     w.append("| LIGGGHTS layout | ranks | steps | loop s | particle-steps/s | CPU s | load before / after |")
     w.append("|---|---|---|---|---|---|---|")
     for tag, r in sorted(lt.items()):
@@ -276,12 +286,17 @@ def write(out, path):
             " (shared machine: the 2-rank and 2-thread columns suffer most)" if max(sl) > (ncpu or 1) else ""))
     w.append("RSS per grain is the peak RSS over N; the marginal cost per grain (the slope "
              "between consecutive sizes) leaves out the fixed part (libraries, meshes, buffers). "
-             "Granary's peak holds its parsed scene too: these packings come as listed grains, "
-             "a JSON tree of about 3 numbers per grain that a poured scene does not have.\n")
+             "Granary's peak holds its parsed scene too: these packings come as listed grains "
+             "(positions and velocities), a JSON document and its jansson tree of 6 numbers per "
+             "grain, and the scene's copy of them, which a poured scene does not have. The last "
+             "column is what the engine itself holds (`granary run` prints it: grains, "
+             "neighbour list, contact histories, scratch), from its own accounting of its "
+             "allocations.\n")
     w.append("| N | steps | LIGGGHTS 1 rank p-steps/s | LIGGGHTS 2 ranks | Granary 1 thread | "
              "Granary 2 threads | Granary/LIGGGHTS 1 core | peak RSS LIGGGHTS / Granary (MB) | "
-             "RSS per grain LIGGGHTS / Granary (kB) | marginal kB per grain LIGGGHTS / Granary |")
-    w.append("|---|---|---|---|---|---|---|---|---|---|")
+             "RSS per grain LIGGGHTS / Granary (kB) | marginal kB per grain LIGGGHTS / Granary | "
+             "Granary engine bytes per grain |")
+    w.append("|---|---|---|---|---|---|---|---|---|---|---|")
     prev = None
     for n in sorted(S, key=int):
         r = S[n]
@@ -293,12 +308,12 @@ def write(out, path):
             for k, (a, b) in enumerate(((prev[1], rl), (prev[2], rg))):
                 if a and b:
                     marg[k] = "%.2f" % ((b - a) / (int(n) - prev[0]))
-        w.append("| %s | %s | %s | %s | %s | %s | %s | %s / %s | %s / %s | %s / %s |" % (
+        w.append("| %s | %s | %s | %s | %s | %s | %s | %s / %s | %s / %s | %s / %s | %s |" % (
             n, r.get("steps"), f(ps(li.get("1"))), f(ps(li.get("2"))), f(ps(gr.get("1"))),
             f(ps(gr.get("2"))), f(ratio(ps(gr.get("1")), ps(li.get("1"))), "%.2f"),
             f(rl / 1024 if rl else None, "%.0f"), f(rg / 1024 if rg else None, "%.0f"),
             f(rl / int(n) if rl else None, "%.2f"), f(rg / int(n) if rg else None, "%.2f"),
-            marg[0], marg[1]))
+            marg[0], marg[1], f((gr.get("1") or {}).get("engine_bytes_per_grain"), "%.0f")))
         prev = (int(n), rl, rg)
     w.append("")
 
@@ -318,11 +333,130 @@ def write(out, path):
                  "error in Q | RMS error v_z(D/2) (m/s) | RMS error v_z(Ds/2) (m/s) |")
         w.append("|---|---|---|---|---|---|---|---|---|")
         for r in T.get("runs", []):
+            if "failed" in r:
+                w.append("| %s | %s | %s | stopped: %s | | | | | |" % (
+                    f(r["dt"], "%.2g"), f(r["youngs"], "%.2g"), f(r.get("dt_over_tr"), "%.2f"),
+                    r["failed"].replace("|", "/")[:220]))
+                continue
             w.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
                 f(r["dt"], "%.2g"), f(r["youngs"], "%.2g"), f(r.get("dt_over_tr"), "%.2f"),
                 f(r.get("cli_wall_s"), "%.0f"), f(r.get("wall_per_sim"), "%.1f"),
                 f(r.get("steady_rate"), "%.0f"),
                 f(r.get("q_error"), "%+.3f"), f(r.get("vz_error_D2"), "%.4f"), f(r.get("vz_error_Ds2"), "%.4f")))
         w.append("")
+    dt_advice(w, T)
+    savings_section(w, _load(out, "savings") or {}, G, L)
+    profile_section(w, _load(out, "profile") or {}, G, L)
+    changes = os.path.join(os.path.dirname(path), "CHANGES.md")
+    if os.path.exists(changes):
+        w.append("## What each change bought\n")
+        w.append("From `tests/bench/CHANGES.md` (kept by hand: each engine change measured against "
+                 "the one before it, on this bench's timing run):\n")
+        w.append(open(changes).read().split("\n", 2)[2].strip() + "\n")
     with open(path, "w") as fh:
         fh.write("\n".join(w) + "\n")
+
+
+def dt_advice(w, T):
+    runs = T.get("runs", [])
+    if not runs:
+        return
+    ok = [r for r in runs if "failed" not in r]
+    bad = [r for r in runs if "failed" in r]
+    good = [r for r in ok if abs(r.get("q_error") or 0) < 0.03]
+    w.append("Which settings are safe: every run with dt / t_R up to %s kept Q within 3%% of the "
+             "finest run%s. The validator (`numerics.check_dt`, on by default) accepts dt up to "
+             "min(0.5 t_R, t_c / 5) with t_c the Hertz contact time at the scene's largest "
+             "expected speed: below what the study shows accurate, with room for denser or "
+             "faster scenes than this silo. Softening Y by s allows dt about s^(1/2) larger at "
+             "the same dt / t_R and costs accuracy: the flow rate grows by several %% at Y = 7 "
+             "MPa and 0.7 MPa (softer grains overlap more and pack denser).\n" % (
+                 f(max((r["dt_over_tr"] for r in good), default=None), "%.2f"),
+                 "; the runs at %s stopped with an error instead of writing a result" % ", ".join(
+                     "%s" % f(r["dt_over_tr"], "%.2f") for r in bad) if bad else ""))
+
+
+def savings_section(w, V, G, L):
+    if not V:
+        return
+    import savings
+    ps = lambda r: (r or {}).get("particle_steps_per_s")
+    w.append("## Only what the scene needs\n")
+    w.append("Each choice against the same run without it, Granary on 1 thread (scenes in "
+             "`tests/bench/py/savings.py`).\n")
+    w.append("| choice | with it | without it | saving |")
+    w.append("|---|---|---|---|")
+    fr, fl = V.get("friction"), V.get("frictionless")
+    if fr and fl:
+        w.append("| no rotation or histories without friction | mu = 0: %s p-steps/s, %s B/grain "
+                 "| mu = 0.5: %s p-steps/s, %s B/grain | %sx faster, %s B/grain less |" % (
+                     f(ps(fl)), f(fl.get("engine_bytes_per_grain"), "%.0f"), f(ps(fr)),
+                     f(fr.get("engine_bytes_per_grain"), "%.0f"), f(ratio(ps(fl), ps(fr)), "%.2f"),
+                     f((fr.get("engine_bytes_per_grain") or 0) - (fl.get("engine_bytes_per_grain") or 0), "%.0f")))
+    parts = (fr or {}).get("parts_s") or {}
+    if parts.get("walls") is not None:
+        total = sum(v for k, v in parts.items() if k != "walls")
+        lp = ((L.get("timing") or {}).get("t1_111") or {}).get("parts_percent", {})
+        w.append("| analytic walls (cylinder; base with its orifice as a circle) | wall contacts take "
+                 "%s of the run (%s s of %s s: the engine's timer around them) | LIGGGHTS with the "
+                 "base as a mesh: %s%% of its loop outside pair forces and neighbour lists (mesh "
+                 "walls, its primitive cylinder, integration) | |" % (
+                     f(100 * parts["walls"] / total if total else None, "%.1f%%"),
+                     f(parts["walls"], "%.2f"), f(total, "%.2f"), f(lp.get("other"), "%.1f")))
+    q = V.get("silo_quiet")
+    if q and q.get("series"):
+        ran, kept = savings.leaving_saving(q["series"])
+        w.append("| grains leave below the base | %s particle-steps in the discharge | %s if the "
+                 "discharged grains stayed | %s of the discharge's particle-steps |" % (
+                     f(ran), f(kept), f(100 * (1 - ran / kept), "%.0f%%")))
+    pk = V.get("silo_from_packing")
+    if q and pk:
+        w.append("| a settled packing reused across a sweep over W | %s s per extra W (discharge "
+                 "from the packing) | %s s (pour, settle, discharge) | %s s per extra W |" % (
+                     f(pk.get("cli_wall_s"), "%.1f"), f(q.get("cli_wall_s"), "%.1f"),
+                     f(q.get("cli_wall_s", 0) - pk.get("cli_wall_s", 0), "%.1f")))
+    lo = V.get("silo_outputs")
+    if q and lo:
+        w.append("| outputs only when asked | no fields, no snapshots: %s s | fields every 100 steps, "
+                 "particles every 1000: %s s | %s |" % (
+                     f(q.get("cli_wall_s"), "%.1f"), f(lo.get("cli_wall_s"), "%.1f"),
+                     f(100 * (1 - q["cli_wall_s"] / lo["cli_wall_s"]) if lo.get("cli_wall_s") else None,
+                       "%.0f%%")))
+    w.append("")
+
+
+def profile_section(w, P, G, L):
+    if not P and not G:
+        return
+    w.append("## Where the time goes\n")
+    g1 = (G.get("timing") or {}).get("t1") or {}
+    parts = P.get("parts_s") or g1.get("parts_s")
+    if parts:
+        tot = sum(parts.values()) or 1.0
+        w.append("Granary, 1 thread, the timing run: %s (the CLI's own timers).\n" % ", ".join(
+            "%s %s s (%s)" % (k, f(v, "%.2f"), f(100 * v / tot, "%.0f%%")) for k, v in parts.items()))
+    lp = ((L.get("timing") or {}).get("t1_111") or {}).get("parts_percent")
+    if lp:
+        w.append("LIGGGHTS, 1 rank, the same run: %s (its log's breakdown).\n" % ", ".join(
+            "%s %s%%" % (k, f(v, "%.1f")) for k, v in lp.items()))
+    rows = P.get("perf")
+    if rows:
+        import perfprofile
+        w.append("`perf record` of Granary on 1 thread, by function (functions above 0.5%):\n")
+        w.append("| share | function | what |")
+        w.append("|---|---|---|")
+        for pct, sym in rows:
+            w.append("| %s%% | `%s` | %s |" % (f(pct, "%.1f"), sym, perfprofile.describe(sym)))
+        w.append("")
+        w.append("What limits going faster: the force pass is most of the time, and within it the "
+                 "contact test over every listed pair, the gather of both grains' records and the "
+                 "scatter of the forces (memory traffic per contact) cost more than the contact "
+                 "law itself, which runs on 8 vector lanes.\n")
+    g2 = (G.get("timing") or {}).get("t2") or {}
+    if g1.get("parts_s") and g2.get("parts_s"):
+        sc = {k: ratio(v, g2["parts_s"].get(k)) for k, v in g1["parts_s"].items() if v > 0.05}
+        w.append("Each part's speed-up from 1 to 2 threads on the timing run: %s. The integration is "
+                 "a plain pass over the grains' records, bound by memory bandwidth: its speed-up "
+                 "is what two cores sharing this machine's memory give, and the other parts, "
+                 "which stream the neighbour list and the records the same way, stay near it.\n"
+                 % ", ".join("%s %sx" % (k, f(v, "%.2f")) for k, v in sc.items()))
