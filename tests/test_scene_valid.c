@@ -223,7 +223,8 @@ static void check_dt_limit_by_hand(void)
     double dmax = pow(15.0 * 0.5 * m / (16.0 * ys * sqrt(0.5 * r)), 0.4);
     CHECK_REL(lim.contact_time, 2.94328 * dmax, 1e-12, "t_c grain-grain at 1 m/s (s)");
     CHECK_REL(lim.contact_time, 4.7e-5, 0.02, "t_c reference at 1 m/s (s)");
-    CHECK_REL(lim.limit, fmin(0.5 * tr, 2.94328 * dmax / 5.0), 1e-12, "dt limit (s)");
+    /* the fractions of the time-step study (tests/bench/RESULTS.md) */
+    CHECK_REL(lim.limit, fmin(0.65 * tr, 2.94328 * dmax / 4.0), 1e-12, "dt limit (s)");
 }
 
 /* The expanded shorthand is complete general form and parses to the same scene. */

@@ -259,10 +259,12 @@ int cli_run(int argc, char **argv)
     if (rc != CLI_OK)
         return rc;
     GrError err = {0};
-    char *general = gr_scene_expand_json(text, len, &err);
     free(text);
+    /* what the result stores as the scene that ran: the general form of the
+     * scene as parsed (a grain file stays a reference) */
+    char *general = gr_scene_to_json(&scene);
     if (!general) {
-        fprintf(stderr, "%s: %s: %s\n", a.scene_file, err.path, err.message);
+        fprintf(stderr, "%s: out of memory writing the expanded scene\n", a.scene_file);
         gr_scene_free(&scene);
         return CLI_USAGE;
     }

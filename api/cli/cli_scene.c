@@ -67,7 +67,10 @@ int cli_load_scene(const char *file, GrScene *scene, char **text, size_t *len)
         print_error(file, &err);
         return CLI_USAGE;
     }
-    if (gr_scene_parse(*text, *len, scene, &err) != GR_OK) {
+    char dir[GR_PATH_LEN];
+    if (gr_scene_dir_of(file, dir, sizeof dir))
+        dir[0] = '\0';
+    if (gr_scene_parse_local(*text, *len, dir, scene, &err) != GR_OK) {
         print_error(file, &err);
         free(*text);
         *text = NULL;
@@ -111,10 +114,12 @@ int cli_expand(int argc, char **argv)
     int rc = cli_load_scene(argv[1], &scene, &text, &len);
     if (rc != CLI_OK)
         return rc;
-    GrError err = {0};
-    char *general = gr_scene_expand_json(text, len, &err);
+    free(text);
+    text = NULL;
+    /* the scene as parsed, written back in the general form */
+    char *general = gr_scene_to_json(&scene);
     if (!general) {
-        print_error(argv[1], &err);
+        fprintf(stderr, "%s: out of memory writing the expanded scene\n", argv[1]);
         rc = CLI_USAGE;
     } else {
         printf("%s\n", general);

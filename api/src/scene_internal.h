@@ -16,6 +16,10 @@ typedef struct SjCtx {
     char path[256];
     size_t len;
     GrError *err;
+    /* grains.list.file: allowed for local runs only, relative to base_dir
+     * (NULL: the working directory) */
+    int allow_files;
+    const char *base_dir;
 } SjCtx;
 
 void sj_init(SjCtx *c, GrError *err);
@@ -56,6 +60,12 @@ int sj_check_depth(SjCtx *c, const json_t *v, int depth, int max);
 
 /* The general form of a `silo` shorthand document (new reference), or NULL. */
 json_t *gr_scene_silo_expand(SjCtx *c, const json_t *root);
+/* Grains of one frame of an H5MD particle file (scene_grain_file.c): fills
+ * g's arrays but the materials, and g->source. Returns 0, or -1 with the
+ * error at member `file` (or `diameter`) of the current object. */
+int gr_grain_file_read(SjCtx *c, const char *path, const char *group, long frame, double diameter,
+                       int has_diameter, GrGrainList *g);
+
 /* The general-form document as a scene (no gr_scene_check yet). */
 int gr_scene_from_json(SjCtx *c, const json_t *root, GrScene *out);
 /* The scene as a general-form document (new reference), or NULL on no memory. */

@@ -15,6 +15,8 @@ void sj_init(SjCtx *c, GrError *err)
     c->path[0] = '\0';
     c->len = 0;
     c->err = err;
+    c->allow_files = 0;
+    c->base_dir = NULL;
 }
 
 size_t sj_push_key(SjCtx *c, const char *key)

@@ -46,7 +46,8 @@ static json_t *load_general(const char *text, size_t len, GrError *err)
     return doc;
 }
 
-GrStatus gr_scene_parse(const char *text, size_t len, GrScene *out, GrError *err)
+static GrStatus parse(const char *text, size_t len, int allow_files, const char *base_dir,
+                      GrScene *out, GrError *err)
 {
     GrError local;
     gr_error_clear(&local);
@@ -60,6 +61,8 @@ GrStatus gr_scene_parse(const char *text, size_t len, GrScene *out, GrError *err
     GrScene scene;
     SjCtx c;
     sj_init(&c, &local);
+    c.allow_files = allow_files;
+    c.base_dir = base_dir;
     int rc = gr_scene_from_json(&c, doc, &scene);
     json_decref(doc);
     if (rc == 0 && gr_scene_check(&scene, &local) == GR_OK) {
@@ -71,6 +74,30 @@ GrStatus gr_scene_parse(const char *text, size_t len, GrScene *out, GrError *err
     if (err)
         *err = local;
     return local.code ? local.code : GR_ERR_INVALID;
+}
+
+GrStatus gr_scene_parse(const char *text, size_t len, GrScene *out, GrError *err)
+{
+    return parse(text, len, 0, NULL, out, err);
+}
+
+GrStatus gr_scene_parse_local(const char *text, size_t len, const char *base_dir, GrScene *out,
+                              GrError *err)
+{
+    return parse(text, len, 1, base_dir, out, err);
+}
+
+int gr_scene_dir_of(const char *filename, char *dir, size_t cap)
+{
+    const char *slash = strrchr(filename, '/');
+    size_t n = slash ? (size_t)(slash - filename) : 0;
+    if (slash && n == 0)
+        n = 1; /* "/scene.json": the root */
+    if (n + 1 > cap)
+        return -1;
+    memcpy(dir, filename, n);
+    dir[n] = '\0';
+    return 0;
 }
 
 GrStatus gr_scene_load(const char *filename, GrScene *out, GrError *err)
@@ -109,7 +136,10 @@ GrStatus gr_scene_load(const char *filename, GrScene *out, GrError *err)
         return gr_error_set(err, GR_ERR_NOMEM, "", "%s: out of memory reading the file", filename);
     if (st == GR_OK) {
         GrError local;
-        st = gr_scene_parse(buf, len, out, &local);
+        char dir[GR_PATH_LEN];
+        if (gr_scene_dir_of(filename, dir, sizeof dir))
+            dir[0] = '\0';
+        st = gr_scene_parse_local(buf, len, dir, out, &local);
         if (st != GR_OK && err) {
             *err = local;
             /* Truncation is acceptable: the path already names the field. */

@@ -239,10 +239,67 @@ static int read_rows(SjCtx *c, const json_t *obj, const char *key, long n, int w
     return 0;
 }
 
+/* grains.list.file: the grains of one frame of an H5MD particle file, all of
+ * one material. */
+static int read_list_file(SjCtx *c, const json_t *l, GrScene *s)
+{
+    static const char *const keys[] = {"file", "frame", "group", "material", "diameter", NULL};
+    if (sj_object(c, l, keys))
+        return -1;
+    char file[GR_PATH_LEN], group[GR_NAME_LEN] = "";
+    long long frame = -1;
+    if (sj_string(c, l, "file", 1, file, sizeof file) < 0 ||
+        sj_string(c, l, "group", 0, group, sizeof group) < 0)
+        return -1;
+    json_t *fr = json_object_get(l, "frame");
+    if (fr && (!json_is_integer(fr)))
+        return sj_fail_at(c, "frame", "'frame' must be an integer (negative: from the last)");
+    if (fr)
+        frame = json_integer_value(fr);
+    if (!c->allow_files)
+        return sj_fail_at(c, "file",
+                          "grain files are read by local runs only (granary run); send the "
+                          "grains inline as 'positions' and the rest");
+    if (!file[0])
+        return sj_fail_at(c, "file", "'file' must name an HDF5 file");
+    char path[GR_PATH_LEN];
+    if (file[0] != '/' && c->base_dir && c->base_dir[0]) {
+        if ((size_t)snprintf(path, sizeof path, "%s/%s", c->base_dir, file) >= sizeof path)
+            return sj_fail_at(c, "file", "the path is longer than %d characters", GR_PATH_LEN - 1);
+    } else {
+        snprintf(path, sizeof path, "%s", file);
+    }
+    char *abs = realpath(path, NULL);
+    if (abs) {
+        snprintf(path, sizeof path, "%s", abs);
+        free(abs);
+    }
+    int mat = -1;
+    double d = 0.0;
+    int has_mat = material_member(c, s, l, "material", 1, &mat);
+    int has_d = sj_number(c, l, "diameter", 0, SJ_POSITIVE, &d);
+    if (has_mat < 0 || has_d < 0)
+        return -1;
+    GrGrainList *g = &s->grains;
+    if (gr_grain_file_read(c, path, group, (long)frame, d, has_d, g))
+        return -1;
+    g->material = malloc((size_t)g->n * sizeof *g->material);
+    if (!g->material) {
+        if (c->err)
+            gr_error_set(c->err, GR_ERR_NOMEM, c->path, "out of memory for %ld grains", g->n);
+        return -2;
+    }
+    for (long i = 0; i < g->n; i++)
+        g->material[i] = mat;
+    return 0;
+}
+
 static int read_list(SjCtx *c, const json_t *l, GrScene *s)
 {
     static const char *const keys[] = {"material",           "diameter",  "positions", "velocities",
                                        "angular_velocities", "diameters", "materials", NULL};
+    if (json_is_object(l) && json_object_get(l, "file"))
+        return read_list_file(c, l, s);
     if (sj_object(c, l, keys))
         return -1;
     int failed = 0;

@@ -94,7 +94,18 @@ static json_t *grains(const GrScene *s, int *bad)
                       "follow_surface", f->follow_surface),
             bad);
     const GrGrainList *l = &s->grains;
-    if (l->n > 0) {
+    if (l->n > 0 && l->source.path[0]) {
+        /* read from a particle file: written back as the same reference, the
+         * frame resolved (a file that grows later still gives these grains) */
+        json_t *o =
+            json_pack("{s:s,s:I,s:s}", "file", l->source.path, "frame", (json_int_t)l->source.frame,
+                      "material", s->materials[l->material[0]].name);
+        if (o && l->source.group[0])
+            set(o, "group", json_string(l->source.group), bad);
+        if (o && l->source.diameter_from_scene)
+            set(o, "diameter", json_real(l->diameter[0]), bad);
+        set(g, "list", o, bad);
+    } else if (l->n > 0) {
         json_t *o = json_object();
         set(g, "list", o, bad);
         if (!o)

@@ -24,8 +24,17 @@ extern "C" {
  * On success *out owns its arrays (free with gr_scene_free). Includes
  * gr_scene_check(): geometry and the time-step limit. */
 GrStatus gr_scene_parse(const char *text, size_t len, GrScene *out, GrError *err);
-/* Same, reading a file; err->path is the JSON pointer, the file name goes in the message. */
+/* The same for a local run: `grains.list.file` may name an H5MD particle file
+ * (relative paths from base_dir; NULL or "": the working directory).
+ * gr_scene_parse refuses such references: a daemon must not read its own
+ * files on a client's word. */
+GrStatus gr_scene_parse_local(const char *text, size_t len, const char *base_dir, GrScene *out,
+                              GrError *err);
+/* Reading a file, as a local run (relative grain files from the file's own
+ * directory); err->path is the JSON pointer, the file name goes in the message. */
 GrStatus gr_scene_load(const char *filename, GrScene *out, GrError *err);
+/* The directory part of a file name ("" for none); -1 when it does not fit. */
+int gr_scene_dir_of(const char *filename, char *dir, size_t cap);
 
 /* The general-form JSON of a document: the shorthand expanded, defaults filled in.
  * Returns a malloc'd NUL-terminated string (free()) or NULL with err set. This is

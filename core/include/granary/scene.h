@@ -76,6 +76,8 @@ typedef struct GrFill {
 } GrFill;
 
 /* Explicit grains, present from t = 0. Arrays of n (or 3n) values, owned by the scene. */
+enum { GR_PATH_LEN = 512 };
+
 typedef struct GrGrainList {
     long n;
     double *position;         /* 3n, m */
@@ -83,6 +85,15 @@ typedef struct GrGrainList {
     double *angular_velocity; /* 3n, rad/s */
     double *diameter;         /* n, m */
     int *material;            /* n */
+    /* Where the grains came from when the scene named a particle file
+     * (empty: listed in the scene itself). The engine never reads files;
+     * this is only so that the scene can be written back as it was given. */
+    struct {
+        char path[GR_PATH_LEN];  /* absolute */
+        char group[GR_NAME_LEN]; /* /particles/<group> */
+        long frame;              /* row of the time-dependent elements, >= 0 */
+        int diameter_from_scene; /* the file had no radius: `diameter` gave it */
+    } source;
 } GrGrainList;
 
 typedef enum GrStageType {
@@ -167,9 +178,14 @@ typedef struct GrDtLimit {
     double max_speed;     /* m/s used */
     double limit;         /* s: min(rayleigh_fraction * t_R, contact_time / steps_per_contact) */
 } GrDtLimit;
-/* The fractions behind the limit, chosen from the time-step study (tests/bench). */
-#define GR_DT_RAYLEIGH_FRACTION 0.5
-#define GR_DT_STEPS_PER_CONTACT 5.0
+/* The fractions behind the limit, from the time-step study (tests/bench/RESULTS.md):
+ * the silo poured, settled and discharged kept its flow rate within 1.5% up to
+ * 0.93 t_R and t_c / 3.2 at the paper's stiffness, and the runs stopped at
+ * 1.24 t_R, and at t_c / 2.4 to t_c / 3 when softened. The limit takes the
+ * largest steps the study found accurate with at least 1.5x to the first
+ * failure: 0.65 t_R (0.62 ran within 1%) and t_c / 4. */
+#define GR_DT_RAYLEIGH_FRACTION 0.65
+#define GR_DT_STEPS_PER_CONTACT 4.0
 GrDtLimit gr_scene_dt_limit(const GrScene *scene);
 
 /* Diameter of the largest / smallest grain the scene can hold (m). */
