@@ -161,15 +161,23 @@ GrStatus rv_read_1d(hid_t file, const char *path, double **out, long *n, GrError
                               path);
         } else if (dims[0] > 0) {
             double *buf = malloc(dims[0] * sizeof *buf);
-            if (!buf)
+            /* the rows counted above, whatever a writer appended since: the
+             * file selection is the space just sized, not H5S_ALL */
+            hid_t ms = H5Screate_simple(1, dims, NULL);
+            if (!buf || ms < 0)
                 st = gr_error_set(err, GR_ERR_NOMEM, "", "out of memory reading %s", path);
-            else if (H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf) < 0) {
+            else if (H5Dread(d, H5T_NATIVE_DOUBLE, ms, s, H5P_DEFAULT, buf) < 0) {
                 free(buf);
+                buf = NULL;
                 st = gr_error_set(err, GR_ERR_IO, "", "cannot read result dataset %s", path);
             } else {
                 *out = buf;
                 *n = (long)dims[0];
+                buf = NULL;
             }
+            free(buf);
+            if (ms >= 0)
+                H5Sclose(ms);
         }
         if (s >= 0)
             H5Sclose(s);
