@@ -12,6 +12,7 @@ import math
 import os
 import shutil
 import sys
+import time
 
 import numpy as np
 
@@ -29,16 +30,24 @@ N_GRAINS, RS, D_ORIFICE, D, RHO, DT = 14000, 0.01, 0.01, 0.001, 2500.0, 5e-6
 Z_VIEWS = {"D/2": D_ORIFICE / 2, "Ds/2": RS}
 BLOCK = (0.3, 0.7)  # the profiles' block: grains in the silo between these fractions of N
 TIMING_STEPS = 5000
-# Each timing configuration runs this many times and keeps its fastest run:
-# on a shared machine the slower repeats measure the neighbours' load, not
-# the code (both codes get the same treatment; the spread is reported).
+# Each timing configuration runs this many times, the two codes taking turns
+# (LIGGGHTS' layouts, then Granary's thread counts, then again), and keeps its
+# fastest run: on a shared machine the slower repeats measure the neighbours'
+# load, not the code, and taking turns gives both codes the same conditions.
 TIMING_REPEATS = 3
 
 
-def best_of(runs):
-    best = dict(max(runs, key=lambda r: r.get("particle_steps_per_s", 0)))
-    best["repeats"] = [r.get("particle_steps_per_s") for r in runs]
-    return best
+def add_timing(args, timing, tag, r):
+    """Adds run r of configuration tag to this session's runs; the entry is
+    the fastest of them, with all of them listed."""
+    prev = timing.get(tag)
+    runs = prev.get("runs_all", []) if prev and prev.get("session") == args.session else []
+    runs = runs + [{k: v for k, v in r.items() if k != "runs_all"}]
+    best = dict(max(runs, key=lambda x: x.get("particle_steps_per_s", 0)))
+    best["repeats"] = [x.get("particle_steps_per_s") for x in runs]
+    best["runs_all"] = runs
+    best["session"] = args.session
+    timing[tag] = best
 
 
 def save(out, part, data):
@@ -101,15 +110,12 @@ def liggghts_silo(args):
         tag = "t%d_%d%d%d" % (ranks, px, py, pz)
         if tag in timing and "timing" not in args.redo:
             continue
-        runs = []
-        for _ in range(TIMING_REPEATS):
-            r = liggghts.run("silo_discharge.in", ranks,
-                             {"out": d, "px": px, "py": py, "pz": pz, "nsteps": TIMING_STEPS,
-                              "tag": tag}, d, tag)
-            r.update(liggghts.loop_times(os.path.join(d, "discharge_%s.log" % tag), n0))
-            r["layout"] = "%d %d %d" % (px, py, pz)
-            runs.append(r)
-        timing[tag] = best_of(runs)
+        r = liggghts.run("silo_discharge.in", ranks,
+                         {"out": d, "px": px, "py": py, "pz": pz, "nsteps": TIMING_STEPS,
+                          "tag": tag}, d, tag)
+        r.update(liggghts.loop_times(os.path.join(d, "discharge_%s.log" % tag), n0))
+        r["layout"] = "%d %d %d" % (px, py, pz)
+        add_timing(args, timing, tag, r)
         res["timing"] = timing
         save(args.out, "liggghts_silo", res)
     best2 = max((v for v in timing.values() if v["ranks"] == 2), key=lambda v: v["particle_steps_per_s"])
@@ -179,12 +185,9 @@ def granary_silo(args, cli):
         tag = "t%d" % threads
         if tag in timing and "timing" not in args.redo:
             continue
-        runs = []
-        for _ in range(TIMING_REPEATS):
-            r = granary.run(cli, timing_scene, os.path.join(d, "%s.h5" % tag), d, tag, threads)
-            r["steps"] = TIMING_STEPS
-            runs.append(r)
-        timing[tag] = best_of(runs)
+        r = granary.run(cli, timing_scene, os.path.join(d, "%s.h5" % tag), d, tag, threads)
+        r["steps"] = TIMING_STEPS
+        add_timing(args, timing, tag, r)
         res["timing"] = timing
         save(args.out, "granary_silo", res)
     if args.skip_full:
@@ -307,6 +310,7 @@ def sizes(args, cli):
                     "granary_n%d_t%d" % (n, threads), threads)
                 os.remove(os.path.join(d, "size_%d_t%d.h5" % (n, threads)))
             os.remove(sp)
+            os.remove(sp + ".grains.h5")
         res[key] = r
         save(args.out, "sizes", res)
     return res
@@ -336,10 +340,14 @@ def main():
     cli = granary.find_cli(ROOT)
     if not cli:
         print("granary CLI not found (build it, or set GRANARY=path): Granary columns stay empty")
-    if "liggghts" in parts:
-        liggghts_silo(args)
-    if "granary" in parts and cli:
-        granary_silo(args, cli)
+    args.session = time.time()
+    # the timing runs, the codes taking turns; the first turn also does the
+    # rest of each part (preparation, full discharges) when not done yet
+    for turn in range(TIMING_REPEATS if "timing" in args.redo else 1):
+        if "liggghts" in parts:
+            liggghts_silo(args)
+        if "granary" in parts and cli:
+            granary_silo(args, cli)
     if "contacts" in parts:
         contact_cases(args, cli)
     if "sizes" in parts:

@@ -7,6 +7,7 @@ larger dt; the study shows what that costs in accuracy."""
 import json
 import math
 import os
+import subprocess
 
 import numpy as np
 
@@ -80,6 +81,16 @@ def run(args, cli, grains=14000):
         os.remove(h5)
         res["runs"].append(r)
         save(args.out, "dtstudy", res)
+    # what the validator says of each setting (the same scene with check_dt on)
+    for r in res["runs"]:
+        sp = os.path.join(d, "validate.json")
+        sc = scene(r["dt"], r["youngs"], grains)
+        sc["numerics"]["check_dt"] = True
+        with open(sp, "w") as f:
+            json.dump(sc, f)
+        p = subprocess.run([cli, "validate", sp], capture_output=True, text=True)
+        r["validator"] = "accepts" if p.returncode == 0 else "refuses"
+        os.remove(sp)
     ref = res["runs"][0]
     for r in res["runs"]:
         if "failed" in r:

@@ -3,6 +3,7 @@ scaled silo stacked in z (each copy's floor just above the previous top), the
 N lowest grains kept. Written both as a LIGGGHTS data file and as a Granary
 general-form scene with the same grains, so both codes start identical."""
 import json
+import os
 
 import numpy as np
 
@@ -33,17 +34,31 @@ def write_data(path, pos):
     return zhi
 
 
+def write_grains(path, pos, velocities=None):
+    """The grains as an H5MD particle file (one frame, fixed-in-time elements),
+    which Granary's scenes read as `grains.list.file`."""
+    import h5py  # Debian python3-h5py
+    with h5py.File(path, "w") as f:
+        g = f.create_group("particles/grains")
+        g["position"] = np.asarray(pos, float)
+        g["radius"] = np.full(len(pos), 0.5 * D)
+        if velocities is not None:
+            g["velocity"] = np.asarray(velocities, float)
+
+
 def write_scene(path, pos, nsteps, dt=5e-6, velocities=None):
     """Granary twin: the silo's material, cylinder and open base, the grains
-    (at rest unless velocities are given), one `run` stage of nsteps dt, no
-    snapshots."""
+    (at rest unless velocities are given) in an H5MD file beside the scene
+    (PATH.grains.h5: no JSON tree of a million numbers to parse), one `run`
+    stage of nsteps dt, no snapshots."""
+    grains = path + ".grains.h5"
+    write_grains(grains, pos, velocities)
     zhi = float(np.max(pos[:, 2])) + 10 * D
     scene = {
         "name": "size-%d" % len(pos),
         "materials": {"grain": {"youngs_modulus": 7e7, "poisson_ratio": 0.25, "density": RHO}},
         "contacts": [{"between": ["grain", "grain"], "restitution": 0.95, "friction": 0.5}],
-        "grains": {"list": {"material": "grain", "diameter": D,
-                            "positions": [[float(x) for x in p] for p in pos]}},
+        "grains": {"list": {"material": "grain", "file": os.path.basename(grains)}},
         # the silo wall reaches 10 d above the packing, as the shorthand's does
         "walls": [
             {"name": "wall", "type": "cylinder", "material": "grain", "center": [0, 0], "radius": RS,
@@ -55,7 +70,5 @@ def write_scene(path, pos, nsteps, dt=5e-6, velocities=None):
         "outputs": {"series_interval": 1e-3, "fields": {"every": 0}},
         "numerics": {"dt": dt},
     }
-    if velocities is not None:
-        scene["grains"]["list"]["velocities"] = [[float(x) for x in v] for v in velocities]
     with open(path, "w") as f:
         json.dump(scene, f, separators=(",", ":"))

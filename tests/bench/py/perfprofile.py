@@ -47,7 +47,12 @@ def run(args, cli, timing_scene):
 
 # What each function of the profile is, for the report.
 WHAT = {
+    "gr_forces": "force pass: contact test over the list's pairs, gather, scatter, wall contacts",
     "forces": "force pass: contact test over the list's pairs, gather, scatter, wall contacts",
+    "place_carries": "neighbour rebuild: finding each carried history's new pair",
+    "move_carries": "neighbour rebuild: moving the carried histories into place",
+    "pvm_irq_enable": "kernel (the hypervisor's interrupt handling)",
+    "__memmove_avx512_unaligned_erms": "copies: the sort's gathers, the pair list into place",
     "chunk_rot_mono": "the contact law on 8 lanes (Hertz + tangential history + Coulomb)",
     "gr_integrate_first": "fused half kicks and drift",
     "gr_kick_flush": "second half kick before an output",

@@ -54,6 +54,9 @@ def run(args, cli, timing_scene):
     res = load(args.out, "savings") or {}
     with open(timing_scene) as f:
         base = json.load(f)
+    lst = base["grains"]["list"]
+    if "file" in lst:  # the variants live in another directory
+        lst["file"] = os.path.join(os.path.dirname(os.path.abspath(timing_scene)), lst["file"])
 
     def go(tag, scene_or_path, extra=()):
         if tag in res and "savings" not in args.redo:
@@ -85,10 +88,13 @@ def run(args, cli, timing_scene):
     return res
 
 
-def leaving_saving(series):
+def leaving_saving(series, dt=5e-6):
     """Particle-steps of the discharge as run, and as they would be if every
-    grain present at its start stayed in the scene to its end."""
+    grain present at its start stayed in the scene to its end (from the
+    series: grains in the scene at each sample)."""
     g = np.asarray(series["grains"], float)
+    t = np.asarray(series["t"], float)
     if g.size < 2:
         return None
-    return float(np.sum(g)), float(g[0] * g.size)
+    steps = np.diff(t) / dt
+    return float(np.sum(g[:-1] * steps)), float(g[0] * np.sum(steps))
