@@ -329,6 +329,32 @@ static inline long scan_pairs(const GrSim *sim, const GrV4 pi, int nr, const int
     return count;
 }
 
+/* The list's per-pair arrays with room for cap pairs (their contents kept),
+ * the histories' too when asked; 0, or -1 when an allocation failed. */
+static int grow_list(GrNeigh *nb, long cap, int histories)
+{
+    int32_t *j = realloc(nb->j, (size_t)cap * sizeof *j);
+    if (j)
+        nb->j = j;
+    int32_t *pi = realloc(nb->pi, (size_t)cap * sizeof *pi);
+    if (pi)
+        nb->pi = pi;
+    int ok = j && pi;
+    if (histories) {
+        double *xi = realloc(nb->xi, (size_t)cap * 3 * sizeof *xi);
+        if (xi)
+            nb->xi = xi;
+        uint8_t *live = realloc(nb->live, (size_t)cap);
+        if (live)
+            nb->live = live;
+        ok = ok && xi && live;
+    }
+    if (!ok)
+        return -1;
+    nb->cap = cap;
+    return 0;
+}
+
 /* Where each carried history goes in the new list: its grains mapped to the
  * new order, its pair found by bisection among the new pairs of its first
  * grain (still in the scan's regions: thread t's grains [n t / nt,
@@ -482,27 +508,9 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
     long cap = nb->cap;
     if (np > cap || !nb->j) { /* never NULL: the fill pass offsets into it */
         const int in_xi = nb->xi && buf == (int32_t *)(void *)(nb->xi + 3 * nb->ncarry);
-        long ncap = np + np / 8 + 1024;
-        int32_t *j = realloc(nb->j, (size_t)ncap * sizeof *j);
-        if (j)
-            nb->j = j;
-        int32_t *pi = realloc(nb->pi, (size_t)ncap * sizeof *pi);
-        if (pi)
-            nb->pi = pi;
-        int ok = j && pi;
-        if (sim->rotation) { /* histories only with friction (realloc keeps the scan's
-                              * regions in it) */
-            double *xi = realloc(nb->xi, (size_t)ncap * 3 * sizeof *xi);
-            if (xi)
-                nb->xi = xi;
-            uint8_t *live = realloc(nb->live, (size_t)ncap);
-            if (live)
-                nb->live = live;
-            ok = ok && xi && live;
-        }
-        if (!ok)
+        /* histories only with friction (realloc keeps the scan's regions in xi) */
+        if (grow_list(nb, np + np / 8 + 1024, sim->rotation))
             return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld neighbour pairs", np);
-        nb->cap = ncap;
         if (in_xi)
             buf = (int32_t *)(void *)(nb->xi + 3 * nb->ncarry);
     }
@@ -691,21 +699,8 @@ GrStatus gr_neigh_reserve_carries(GrSim *sim, long n, GrError *err)
     long cap = n > 0 ? n : 1;
     if (nb->cap >= cap && nb->j)
         return GR_OK;
-    int32_t *j = realloc(nb->j, (size_t)cap * sizeof *j);
-    if (j)
-        nb->j = j;
-    int32_t *pi = realloc(nb->pi, (size_t)cap * sizeof *pi);
-    if (pi)
-        nb->pi = pi;
-    double *xi = realloc(nb->xi, (size_t)cap * 3 * sizeof *xi);
-    if (xi)
-        nb->xi = xi;
-    uint8_t *live = realloc(nb->live, (size_t)cap);
-    if (live)
-        nb->live = live;
-    if (!j || !pi || !xi || !live)
+    if (grow_list(nb, cap, 1))
         return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld contact histories", n);
-    nb->cap = cap;
     return GR_OK;
 }
 
