@@ -8,7 +8,10 @@ import time
 import grd
 import scenes
 
-SCENE = scenes.lattice_silo(n=300, settle_time=0.25, discharge_time=0.5)
+# Enough grains that the job runs for seconds: it must still be running when
+# it is killed 0.3 s after its first checkpoint, and again at its SIGTERM
+# (with 300 grains the engine finished a job within those 0.3 s).
+SCENE = scenes.lattice_silo(n=1000, settle_time=0.25, discharge_time=0.5)
 ARGS = ("--jobs", "1", "--threads", "1", "--checkpoint-s", "0.5", "--progress-s", "0.2")
 
 
@@ -73,8 +76,8 @@ try:
         rc = d.stop()
         grd.check(rc == 0, f"SIGTERM during a run exits 0 (got {rc})")
         d.start()
-        grd.check(d.get(f"/jobs/{job}").json()["status"] == "running",
-                  "after SIGTERM the job stays running and resumes")
+        st = d.get(f"/jobs/{job}").json()["status"]
+        grd.check(st == "running", f"after SIGTERM the job stays running and resumes (got {st})")
     fin = d.wait(job, timeout=180)
     grd.check(fin["status"] == "successful",
               f"resumed job successful ({fin['message']}: {fin['granary']['error']})")
