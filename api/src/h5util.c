@@ -306,28 +306,50 @@ GrStatus h5u_rows(hid_t loc, const char *path, hsize_t *nrows, hsize_t *per_row,
     return GR_OK;
 }
 
+herr_t h5u_read_extent(hid_t d, hid_t memtype, hid_t fs, void *buf)
+{
+    hssize_t np = H5Sget_simple_extent_npoints(fs);
+    if (np <= 0)
+        return np < 0 ? -1 : 0;
+    hsize_t n = (hsize_t)np;
+    hid_t ms = H5Screate_simple(1, &n, NULL);
+    herr_t rc = ms < 0 ? -1 : H5Dread(d, memtype, ms, fs, H5P_DEFAULT, buf);
+    if (ms >= 0)
+        H5Sclose(ms);
+    return rc;
+}
+
 GrStatus h5u_read_all(hid_t loc, const char *path, hid_t memtype, void **data, hsize_t *nrows,
                       GrError *err)
 {
     *data = NULL;
-    hsize_t per = 0;
-    GrStatus st = h5u_rows(loc, path, nrows, &per, err);
-    if (st != GR_OK || *nrows == 0 || per == 0)
-        return st;
-    size_t size = H5Tget_size(memtype);
-    void *buf = malloc((size_t)(*nrows * per) * size);
-    if (!buf)
-        return gr_error_set(err, GR_ERR_NOMEM, NULL, "no memory to read '%s'", path);
+    *nrows = 0;
     hid_t d = H5Dopen2(loc, path, H5P_DEFAULT);
-    herr_t rc = d < 0 ? -1 : H5Dread(d, memtype, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf);
-    if (d >= 0)
-        H5Dclose(d);
-    if (rc < 0) {
-        free(buf);
-        return io_error(err, "read dataset", path);
+    if (d < 0)
+        return io_error(err, "open dataset", path);
+    hid_t fs = H5Dget_space(d);
+    hsize_t dims[4];
+    int rank = fs >= 0 ? H5Sget_simple_extent_dims(fs, dims, NULL) : -1;
+    hssize_t np = fs >= 0 ? H5Sget_simple_extent_npoints(fs) : -1;
+    GrStatus st = GR_OK;
+    if (rank < 0 || rank > 4 || np < 0) {
+        st = io_error(err, "inspect dataset", path);
+    } else if (np > 0) {
+        void *buf = malloc((size_t)np * H5Tget_size(memtype));
+        if (!buf)
+            st = gr_error_set(err, GR_ERR_NOMEM, NULL, "no memory to read '%s'", path);
+        else if (h5u_read_extent(d, memtype, fs, buf) < 0) {
+            free(buf);
+            st = io_error(err, "read dataset", path);
+        } else {
+            *data = buf;
+            *nrows = rank == 0 ? 1 : dims[0];
+        }
     }
-    *data = buf;
-    return GR_OK;
+    if (fs >= 0)
+        H5Sclose(fs);
+    H5Dclose(d);
+    return st;
 }
 
 GrStatus h5u_write_1d(hid_t loc, const char *path, hid_t type, hsize_t n, const void *data,

@@ -54,7 +54,8 @@ GrStatus h5u_truncate(hid_t loc, const char *path, hsize_t nrows, GrError *err);
 /* Number of rows (first dimension) and, optionally, elements per row. */
 GrStatus h5u_rows(hid_t loc, const char *path, hsize_t *nrows, hsize_t *per_row, GrError *err);
 /* Reads the whole dataset into a malloc'd buffer of `memtype` elements (free());
- * *nrows gets the first dimension. A 0-row dataset gives a NULL buffer. */
+ * *nrows gets the first dimension. A 0-row dataset gives a NULL buffer. The
+ * rows read are those counted, whatever a writer appends meanwhile. */
 GrStatus h5u_read_all(hid_t loc, const char *path, hid_t memtype, void **data, hsize_t *nrows,
                       GrError *err);
 
@@ -65,6 +66,11 @@ GrStatus h5u_write_1d(hid_t loc, const char *path, hid_t type, hsize_t n, const 
 GrStatus h5u_write_text(hid_t loc, const char *path, const char *text, GrError *err);
 /* Reads a string dataset written by h5u_write_text into a malloc'd string. */
 GrStatus h5u_read_text(hid_t loc, const char *path, char **text, GrError *err);
+
+/* Reads the elements of file space `fs` of dataset d (the extent it had when
+ * fs was taken, not the dataset's current one: a writer may be appending)
+ * into buf, contiguous; < 0 on failure. */
+herr_t h5u_read_extent(hid_t d, hid_t memtype, hid_t fs, void *buf);
 
 /* Whether a link exists at path (every component checked). */
 int h5u_exists(hid_t loc, const char *path);

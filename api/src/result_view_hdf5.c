@@ -3,6 +3,8 @@
  * not created yet (they read as empty) and never prints the HDF5 error stack. */
 #include "result_view_internal.h"
 
+#include "h5util.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -161,23 +163,15 @@ GrStatus rv_read_1d(hid_t file, const char *path, double **out, long *n, GrError
                               path);
         } else if (dims[0] > 0) {
             double *buf = malloc(dims[0] * sizeof *buf);
-            /* the rows counted above, whatever a writer appended since: the
-             * file selection is the space just sized, not H5S_ALL */
-            hid_t ms = H5Screate_simple(1, dims, NULL);
-            if (!buf || ms < 0)
+            if (!buf)
                 st = gr_error_set(err, GR_ERR_NOMEM, "", "out of memory reading %s", path);
-            else if (H5Dread(d, H5T_NATIVE_DOUBLE, ms, s, H5P_DEFAULT, buf) < 0) {
+            else if (h5u_read_extent(d, H5T_NATIVE_DOUBLE, s, buf) < 0) {
                 free(buf);
-                buf = NULL;
                 st = gr_error_set(err, GR_ERR_IO, "", "cannot read result dataset %s", path);
             } else {
                 *out = buf;
                 *n = (long)dims[0];
-                buf = NULL;
             }
-            free(buf);
-            if (ms >= 0)
-                H5Sclose(ms);
         }
         if (s >= 0)
             H5Sclose(s);
@@ -214,8 +208,7 @@ GrStatus rv_read_strings(hid_t file, const char *path, char **out, long *n, size
             hid_t mt = H5Tcopy(H5T_C_S1);
             char *buf = calloc(dims[0], w + 1);
             if (!buf || mt < 0 || H5Tset_size(mt, w + 1) < 0 ||
-                H5Tset_strpad(mt, H5T_STR_NULLTERM) < 0 ||
-                H5Dread(d, mt, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf) < 0) {
+                H5Tset_strpad(mt, H5T_STR_NULLTERM) < 0 || h5u_read_extent(d, mt, s, buf) < 0) {
                 free(buf);
                 st = gr_error_set(err, GR_ERR_IO, "", "cannot read result dataset %s", path);
             } else {

@@ -6,7 +6,6 @@
  * tree of a million numbers. Only local runs read files (see
  * gr_scene_parse_local); the daemon refuses the reference. */
 #include <hdf5.h>
-#include <limits.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>

@@ -111,8 +111,8 @@ static inline void gr_contact(const GrPairCoef *c, double rstar, double mstar, d
 }
 
 /* The same law for a chunk of grain-grain contacts in SoA form, GR_VW lanes
- * at a time in GCC vector types (the auto-vectoriser would not touch sqrt
- * while sqrt may set errno, and the build keeps math-errno on). Every lane
+ * at a time in GCC vector types (written out rather than left to the
+ * auto-vectoriser, which does not vectorise this law's branches). Every lane
  * performs the operations of gr_contact in the same order, sliding and
  * sticking are both computed and blended, and vector sqrt, div, add and mul
  * round as the scalar ones do (no contraction: -ffp-contract=off), so a lane
@@ -120,7 +120,7 @@ static inline void gr_contact(const GrPairCoef *c, double rstar, double mstar, d
 #define GR_CHUNK 32
 #define GR_VW 8
 
-/* The helpers below pass 32-byte vectors by value; they are static and
+/* The helpers below pass 64-byte vectors by value; they are static and
  * always inlined, so no ABI is ever involved and GCC's note about the AVX
  * calling convention does not apply. */
 #pragma GCC diagnostic push

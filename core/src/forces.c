@@ -17,7 +17,7 @@
 #include "contact.h"
 #include "sim_internal.h"
 
-/* GCC notes the AVX calling convention of 32-byte vectors at the end of the
+/* GCC notes the AVX calling convention of 64-byte vectors at the end of the
  * file (for the kernels' clones); they never cross a call (see contact.h). */
 #pragma GCC diagnostic ignored "-Wpsabi"
 
@@ -39,10 +39,10 @@ typedef struct SlabStat {
     char pad[32];  /* one cache line per slab */
 } SlabStat;
 
-/* The chunk kernels, one per variant, each compiled for AVX2 and for the
- * baseline ISA (picked at load time). Both clones give the same bits: the
- * lanes do IEEE add, mul, div and sqrt in the order of gr_contact, and the
- * build forbids contraction into FMA. nl is rounded up to whole vectors, the
+/* The chunk kernels, one per variant, each compiled for AVX-512, AVX2 and
+ * the baseline ISA (picked at load time). Every clone gives the same bits:
+ * the lanes do IEEE add, mul, div and sqrt in the order of gr_contact, and
+ * the build forbids contraction into FMA. nl is rounded up to whole vectors, the
  * gather having padded the chunk. */
 #if defined(__clang__)
 /* clang refuses noinline beside target_clones (a multiversioned function is
@@ -65,8 +65,8 @@ GR_CHUNK_KERNEL(chunk_nrm_mono, 0, 1)
 GR_CHUNK_KERNEL(chunk_nrm_poly, 0, 0)
 
 /* Two passes per slab. A walks the slab's pairs, keeps those in contact in
- * the slab's range of the contact buffer and clears the histories of the
- * others. B works through the buffer in chunks: gather into SoA, the
+ * the thread's contact buffer and clears the histories of contacts that just
+ * ended. B works through the buffer in chunks: gather into SoA, the
  * vectorised law, then a serial scatter in buffer (= pair) order. The
  * scatter sums the forces on i in a running total added to frc[i] when i
  * changes, and subtracts those on j at once, exactly as a single loop over

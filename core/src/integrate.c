@@ -62,6 +62,13 @@ typedef struct DriftAcc {
         }                                                                                          \
     } while (0)
 
+/* Whether a grain's position, velocity and angular velocity are all finite
+ * (one sum: a NaN or an Inf anywhere makes it non-finite). */
+static inline int grain_finite(GrV4 p, GrV4 v, GrV4 w)
+{
+    return isfinite(v.x + v.y + v.z + p.x + p.y + p.z + w.x + w.y + w.z);
+}
+
 /* Grains [i0, i1): the last step's pending second half kick when pending
  * (its state checked for finiteness), then this step's first half kick and
  * the drift. Both kicks use the same forces, in the same order of operations
@@ -87,7 +94,7 @@ static void kick_drift(GrSim *sim, long i0, long i1, int pending, DriftAcc *acc)
         GrV4 w = omg ? omg[i] : (GrV4){0, 0, 0, 0};
         if (pending) {
             GR_HALF_KICK(v, w, i);
-            bad |= !isfinite(v.x + v.y + v.z + p.x + p.y + p.z + w.x + w.y + w.z);
+            bad |= !grain_finite(p, v, w);
         }
         GR_HALF_KICK(v, w, i);
         vel[i] = v;
@@ -127,14 +134,9 @@ static GrStatus nonfinite_error(GrSim *sim, GrError *err)
 {
     const GrStore *s = &sim->s;
     long g = -1;
-    for (long i = 0; i < s->n && g < 0; i++) {
-        double sum =
-            s->vel[i].x + s->vel[i].y + s->vel[i].z + s->pos[i].x + s->pos[i].y + s->pos[i].z;
-        if (s->omg)
-            sum += s->omg[i].x + s->omg[i].y + s->omg[i].z;
-        if (!isfinite(sum))
+    for (long i = 0; i < s->n && g < 0; i++)
+        if (!grain_finite(s->pos[i], s->vel[i], s->omg ? s->omg[i] : (GrV4){0, 0, 0, 0}))
             g = i;
-    }
     return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
                         "stage %s, step %ld, t = %.9g s: grain %lld has a non-finite position or "
                         "velocity (NaN or Inf); the time step is probably too large",
@@ -208,7 +210,7 @@ static int kick_range(GrSim *sim, long i0, long i1)
         vel[i] = v;
         if (omg)
             omg[i] = w;
-        bad |= !isfinite(v.x + v.y + v.z + p.x + p.y + p.z + w.x + w.y + w.z);
+        bad |= !grain_finite(p, v, w);
     }
     return bad;
 }

@@ -1,20 +1,11 @@
 """Writes tests/bench/RESULTS.md from the parts' JSON files (OUT/results/*.json);
 a part not measured yet shows as '-'."""
-import json
 import math
 import os
 import platform
 import subprocess
 
 DT = 5e-6
-
-
-def _load(out, part):
-    p = os.path.join(out, "results", part + ".json")
-    if not os.path.exists(p):
-        return None
-    with open(p) as f:
-        return json.load(f)
 
 
 def f(x, fmt="%.3g"):
@@ -34,29 +25,21 @@ def ratio(a, b):
     return a / b
 
 
+def _line(path, prefix, value):
+    """value(line) of the first line of path starting with prefix, else '?'."""
+    try:
+        for line in open(path):
+            if line.startswith(prefix):
+                return value(line)
+    except OSError:
+        pass
+    return "?"
+
+
 def machine():
-    cpu = "?"
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    mem = "?"
-    try:
-        for line in open("/proc/meminfo"):
-            if line.startswith("MemTotal"):
-                mem = "%.1f GiB" % (int(line.split()[1]) / 2 ** 20)
-    except OSError:
-        pass
-    osname = "?"
-    try:
-        for line in open("/etc/os-release"):
-            if line.startswith("PRETTY_NAME"):
-                osname = line.split("=", 1)[1].strip().strip('"')
-    except OSError:
-        pass
+    cpu = _line("/proc/cpuinfo", "model name", lambda l: l.split(":", 1)[1].strip())
+    mem = _line("/proc/meminfo", "MemTotal", lambda l: "%.1f GiB" % (int(l.split()[1]) / 2 ** 20))
+    osname = _line("/etc/os-release", "PRETTY_NAME", lambda l: l.split("=", 1)[1].strip().strip('"'))
     lig = "?"
     try:
         lig = subprocess.run(["dpkg-query", "-W", "-f", "${Version}", "liggghts"],
@@ -102,6 +85,7 @@ def plot_profiles(lp, gp, png):
 
 
 def write(out, path):
+    from bench import load as _load
     L = _load(out, "liggghts_silo") or {}
     G = _load(out, "granary_silo") or {}
     C = _load(out, "contacts") or {}
