@@ -8,11 +8,12 @@ import time
 import grd
 import scenes
 
-# Enough grains that the job runs for seconds: it must still be running when
-# it is killed 0.3 s after its first checkpoint, and again at its SIGTERM
-# (with 300 grains the engine finished a job within those 0.3 s).
-SCENE = scenes.lattice_silo(n=1000, settle_time=0.25, discharge_time=0.5)
-ARGS = ("--jobs", "1", "--threads", "1", "--checkpoint-s", "0.5", "--progress-s", "0.2")
+SCENE = scenes.lattice_silo(n=300, settle_time=0.25, discharge_time=0.5)
+# Checkpoints every 0.2 s: the job (about 1 s in a release build) must still be
+# running when it is killed just after its first checkpoint, and again at its
+# SIGTERM after the next one (with checkpoints every 0.5 s and a kill 0.3 s
+# later, the engine finished the job first).
+ARGS = ("--jobs", "1", "--threads", "1", "--checkpoint-s", "0.2", "--progress-s", "0.2")
 
 
 def wait_checkpoint(d, job, after_step=0, timeout=60):
@@ -57,7 +58,7 @@ try:
     queued = d.submit(scenes.lattice_silo(discharge_time=0.1)).json()["jobID"]
     g = wait_checkpoint(d, job)
     grd.check(g["status"] == "running", "job running with a checkpoint")
-    time.sleep(0.3)
+    time.sleep(0.05)  # a few steps past the checkpoint: they are done again after the restart
     d.kill9()
     if os.environ.get("CRASH_COPY"):
         import shutil
