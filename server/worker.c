@@ -481,6 +481,8 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
         }
         r->wobs = gr_result_observer(r->writer);
     }
+    /* The engine holds the grains now: the parsed list would only double them. */
+    gr_scene_free(&scene);
     if (resumed) {
         fprintf(stderr, "granaryd: job %s resumed at step %ld\n", job->id,
                 gr_sim_step_count(r->sim));

@@ -234,16 +234,20 @@ static void print_summary(RunCtx *c, const char *path, double wall, const GrSim 
     printf("\n");
 }
 
-static GrSim *make_sim(const RunArgs *a, const GrScene *scene, GrError *err)
+/* The engine, which takes the grains: the scene's grain arrays are freed on
+ * return (before the first neighbour build when starting fresh), so the
+ * packing is never held twice. */
+static GrSim *make_sim(const RunArgs *a, GrScene *scene, GrError *err)
 {
     GrRunOptions opt = {a->threads};
     if (!a->packing)
-        return gr_sim_create(scene, &opt, err);
+        return gr_sim_create_freeing(scene, &opt, err);
     GrState state;
     if (gr_state_read(a->packing, &state, err) != GR_OK)
         return NULL;
     GrSim *sim = gr_sim_restore(scene, &opt, &state, err);
     gr_state_free(&state);
+    gr_scene_free(scene);
     return sim;
 }
 
@@ -280,21 +284,23 @@ int cli_run(int argc, char **argv)
         gr_scene_free(&scene);
         return CLI_USAGE;
     }
+    /* The writer first: it reads the listed grains (their mean size), which
+     * the engine then takes. It writes to a part file that an abort removes. */
+    GrResultWriter *w = gr_result_create(a.output, &scene, general, &err);
+    if (!w) {
+        fprintf(stderr, "%s: %s\n", a.output, err.message);
+        free(general);
+        gr_scene_free(&scene);
+        return CLI_FAILED;
+    }
     GrSim *sim = make_sim(&a, &scene, &err);
     if (!sim) {
         fprintf(stderr, "%s: %s%s%s\n", a.packing ? a.packing : a.scene_file, err.path,
                 err.path[0] ? ": " : "", err.message);
+        gr_result_abort(w);
         free(general);
         gr_scene_free(&scene);
         return err.code == GR_ERR_INVALID || err.code == GR_ERR_MISMATCH ? CLI_USAGE : CLI_FAILED;
-    }
-    GrResultWriter *w = gr_result_create(a.output, &scene, general, &err);
-    if (!w) {
-        fprintf(stderr, "%s: %s\n", a.output, err.message);
-        gr_sim_free(sim);
-        free(general);
-        gr_scene_free(&scene);
-        return CLI_FAILED;
     }
     c.result = gr_result_observer(w);
     c.last_step = gr_sim_step_count(sim);

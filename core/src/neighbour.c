@@ -704,10 +704,30 @@ GrStatus gr_neigh_reserve_carries(GrSim *sim, long n, GrError *err)
     return GR_OK;
 }
 
+/* The first build has no histories' array to borrow its scratch from: give
+ * it one just big enough for the sort's buffer and the scan's first guess.
+ * The scratch then lives inside an array the list needs anyway, and the first
+ * build's peak is no higher than any later build's. */
+static GrStatus first_room(GrSim *sim, GrError *err)
+{
+    GrNeigh *nb = &sim->nb;
+    long n = sim->s.n;
+    if (!sim->rotation || nb->xi || n <= 0)
+        return GR_OK;
+    size_t sort = (size_t)n * sizeof(GrV4), scan = (size_t)(8 * n + 4096) * sizeof(int32_t);
+    size_t bytes = sort > scan ? sort : scan;
+    long cap = (long)(bytes / (3 * sizeof(double))) + 1;
+    if (grow_list(nb, cap, 1))
+        return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld neighbour pairs", cap);
+    return GR_OK;
+}
+
 GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err)
 {
     GrNeigh *nb = &sim->nb;
     GrStatus st = collect_carry(sim, err);
+    if (st == GR_OK)
+        st = first_room(sim, err);
     if (st != GR_OK)
         return st;
     st = make_grid(sim, err);

@@ -30,9 +30,8 @@ static GrPairCoef pair_coef(const GrMaterial *a, const GrMaterial *b, const GrPa
     return c;
 }
 
-static void find_geometry(GrSim *sim)
+static void find_geometry(GrSim *sim, const GrScene *sc)
 {
-    const GrScene *sc = &sim->scene;
     sim->base_wall = sim->cyl_wall = -1;
     sim->piston.wall = -1;
     for (int w = 0; w < sc->nwalls; w++) {
@@ -84,9 +83,8 @@ static void find_geometry(GrSim *sim)
 
 /* One size and one density: the effective radius and mass of every pair are
  * constants, which spares two divisions per contact. */
-static void find_mono(GrSim *sim)
+static void find_mono(GrSim *sim, const GrScene *sc)
 {
-    const GrScene *sc = &sim->scene;
     double d = -1.0, rho = -1.0;
     int mono = 1;
     if (sc->fill.count > 0) {
@@ -120,11 +118,15 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, GrError *err)
         gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the simulation");
         return NULL;
     }
-    if (gr_scene_copy(&sim->scene, scene, err) != GR_OK) {
-        free(sim);
-        return NULL;
-    }
-    const GrScene *sc = &sim->scene;
+    /* The engine keeps the scene without its explicit grain arrays: they are
+     * read here and by gr_sim_create, then live on in the store. Keeping a
+     * second copy would cost 84 bytes per grain for the whole run, and the
+     * caller may free its scene once the engine exists. */
+    sim->scene = *scene;
+    memset(&sim->scene.grains, 0, sizeof sim->scene.grains);
+    sim->scene.grains.n = scene->grains.n;
+    sim->scene_prefix = gr_scene_hash_prefix(scene);
+    const GrScene *sc = scene;
     sim->threads = opt && opt->threads > 0 ? opt->threads : omp_get_max_threads();
     sim->nmat = sc->nmaterials;
     sim->rotation = 0;
@@ -139,8 +141,8 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, GrError *err)
     sim->skin = sc->numerics.skin;
     sim->rmax = 0.5 * gr_scene_max_diameter(sc);
     sim->overlap_limit = sc->numerics.max_overlap * gr_scene_min_diameter(sc);
-    find_geometry(sim);
-    find_mono(sim);
+    find_geometry(sim, sc);
+    find_mono(sim, sc);
 
     long cap = sc->fill.count + sc->grains.n;
     GrNeigh *nb = &sim->nb;
@@ -162,24 +164,47 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, GrError *err)
     return sim;
 }
 
-GrSim *gr_sim_create(const GrScene *scene, const GrRunOptions *opt, GrError *err)
+/* The engine with the scene's explicit grains in its store; the caller's
+ * grain arrays are no longer needed once this returns. */
+static GrSim *create_filled(const GrScene *scene, const GrRunOptions *opt, GrError *err)
 {
     GrSim *sim = gr_sim_alloc(scene, opt, err);
     if (!sim)
         return NULL;
-    const GrGrainList *gl = &sim->scene.grains;
+    const GrGrainList *gl = &scene->grains;
     for (long i = 0; i < gl->n; i++) {
         const double *w = gl->angular_velocity ? &gl->angular_velocity[3 * i] : NULL;
         gr_store_add(sim, &gl->position[3 * i], &gl->velocity[3 * i], w, 0.5 * gl->diameter[i],
                      gl->material[i], i);
     }
-    /* forces at t = 0, which the first half kick needs */
+    return sim;
+}
+
+/* forces at t = 0, which the first half kick needs */
+static GrSim *first_forces(GrSim *sim, GrError *err)
+{
+    if (!sim)
+        return NULL;
     if (gr_neigh_rebuild(sim, err) != GR_OK) {
         gr_sim_free(sim);
         return NULL;
     }
     gr_forces(sim);
     return sim;
+}
+
+GrSim *gr_sim_create(const GrScene *scene, const GrRunOptions *opt, GrError *err)
+{
+    return first_forces(create_filled(scene, opt, err), err);
+}
+
+GrSim *gr_sim_create_freeing(GrScene *scene, const GrRunOptions *opt, GrError *err)
+{
+    GrSim *sim = create_filled(scene, opt, err);
+    long n = scene->grains.n;
+    gr_scene_free(scene);
+    scene->grains.n = n;
+    return first_forces(sim, err);
 }
 
 void gr_sim_free(GrSim *sim)
@@ -193,7 +218,6 @@ void gr_sim_free(GrSim *sim)
     free(sim->snap_buf);
     free(sim->snap_id);
     free(sim->particle_buf);
-    gr_scene_free(&sim->scene);
     free(sim);
 }
 

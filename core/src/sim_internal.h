@@ -158,7 +158,8 @@ typedef struct GrRun {
 } GrRun;
 
 struct GrSim {
-    GrScene scene;
+    GrScene scene;         /* the caller's, without the explicit grain arrays (n kept) */
+    uint64_t scene_prefix; /* state hash of the parts fixed for the run, grains included */
     int threads;
     int rotation; /* any pair with friction */
     int nmat;
@@ -236,6 +237,7 @@ GrStatus gr_observer_said(int rc, GrError *err);
 /* fill.c */
 GrStatus gr_fill_step(GrSim *sim, int *inserted_any, GrError *err);
 int gr_fill_done(const GrSim *sim);
+uint64_t gr_scene_hash_prefix(const GrScene *scene);
 uint64_t gr_rng_next(uint64_t s[4]);
 double gr_rng_uniform(uint64_t s[4]);
 void gr_rng_seed(uint64_t s[4], uint64_t seed);

@@ -70,12 +70,13 @@ static void hash_stage(Fnv *f, const GrStage *s)
     fnv_d(f, s->ramp_time);
 }
 
-/* The scene parts a state saved in stage `stage` depends on. The piston's
- * mass enters only once the piston is on the grains. */
-static uint64_t scene_hash(const GrScene *sc, int stage, int begun, int piston_active)
+/* The first part of a state's scene hash: the parts fixed for the whole run,
+ * the explicit grains among them. The engine computes it once, at creation,
+ * and keeps no copy of the grain arrays. */
+uint64_t gr_scene_hash_prefix(const GrScene *sc)
 {
     Fnv f = {0xcbf29ce484222325ull};
-    fnv_i(f.h ? &f : &f, sc->seed);
+    fnv_i(&f, sc->seed);
     for (int a = 0; a < 3; a++)
         fnv_d(&f, sc->gravity[a]);
     fnv_i(&f, sc->nmaterials);
@@ -110,6 +111,15 @@ static uint64_t scene_hash(const GrScene *sc, int stage, int begun, int piston_a
         fnv_d(&f, sc->grains.diameter[i]);
         fnv_i(&f, sc->grains.material[i]);
     }
+    return f.h;
+}
+
+/* The scene parts a state saved in stage `stage` depends on, continuing the
+ * prefix. The piston's mass enters only once the piston is on the grains. */
+static uint64_t scene_hash(const GrScene *sc, uint64_t prefix, int stage, int begun,
+                           int piston_active)
+{
+    Fnv f = {prefix};
     fnv_i(&f, sc->nwalls);
     for (int w = 0; w < sc->nwalls; w++)
         hash_wall(&f, &sc->walls[w], sc->walls[w].type != GR_WALL_PISTON || piston_active);
@@ -133,7 +143,7 @@ uint64_t gr_scene_state_hash(const GrScene *scene, int stage)
         piston |= scene->walls[w].type == GR_WALL_PISTON && scene->walls[w].active_at_start;
     for (int k = 0; k < stage && k < scene->nstages; k++)
         piston |= scene->stages[k].type == GR_STAGE_ADD_PISTON;
-    return scene_hash(scene, stage, 0, piston);
+    return scene_hash(scene, gr_scene_hash_prefix(scene), stage, 0, piston);
 }
 
 uint64_t gr_sim_state_hash(const GrSim *sim)
@@ -380,7 +390,8 @@ GrStatus gr_sim_save(const GrSim *sim, GrState *out, GrError *err)
     R[R_PSTEPS] = run->particle_steps;
     R[R_PT0] = sim->piston.t_laid;
     R[R_PRAMP] = sim->piston.ramp;
-    out->scene_hash = scene_hash(&sim->scene, run->stage, run->stage_begun, sim->piston.active);
+    out->scene_hash = scene_hash(&sim->scene, sim->scene_prefix, run->stage, run->stage_begun,
+                                 sim->piston.active);
     return GR_OK;
 }
 
@@ -396,7 +407,8 @@ GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrSta
                      scene->nstages);
         return NULL;
     }
-    uint64_t h = scene_hash(scene, stage, begun, (int)I[I_PISTON_ACTIVE]);
+    uint64_t h =
+        scene_hash(scene, gr_scene_hash_prefix(scene), stage, begun, (int)I[I_PISTON_ACTIVE]);
     if (h != st->scene_hash) {
         gr_error_set(err, GR_ERR_MISMATCH, NULL,
                      "the saved state does not belong to this scene: materials, grains, walls, "

@@ -154,7 +154,15 @@ typedef struct GrObserver {
 
 /* ---- lifecycle ----------------------------------------------------------- */
 
+/* Builds the engine for a scene. It keeps what it needs (the explicit grains
+ * go into its store), so the caller may free the scene's grain arrays as soon
+ * as this returns. */
 GrSim *gr_sim_create(const GrScene *scene, const GrRunOptions *opt, GrError *err);
+/* gr_sim_create that frees the scene's grain arrays (gr_scene_free, grains.n
+ * kept) as soon as the grains are in the engine, before its first neighbour
+ * build: a large listed packing is then never held twice at the peak. The
+ * arrays are freed whether or not the creation succeeds. */
+GrSim *gr_sim_create_freeing(GrScene *scene, const GrRunOptions *opt, GrError *err);
 void gr_sim_free(GrSim *sim);
 
 /* Runs the remaining stages to the end. Returns GR_OK when the last stage ended;
@@ -170,6 +178,8 @@ GrStatus gr_sim_advance(GrSim *sim, long nsteps, const GrObserver *obs, GrError 
 long gr_sim_step_count(const GrSim *sim);
 double gr_sim_time(const GrSim *sim);
 int gr_sim_stage(const GrSim *sim); /* current stage index, nstages when done */
+/* The scene the engine runs, without its explicit grain arrays: grains.n is
+ * kept, the arrays are NULL (the grains are in the engine). */
 const GrScene *gr_sim_scene(const GrSim *sim);
 GrSiloInfo gr_sim_silo_info(const GrSim *sim);
 

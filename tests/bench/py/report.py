@@ -271,12 +271,12 @@ def write(out, path):
             " (shared machine: the 2-rank and 2-thread columns suffer most)" if max(sl) > (ncpu or 1) else ""))
     w.append("RSS per grain is the peak RSS over N; the marginal cost per grain (the slope "
              "between consecutive sizes) leaves out the fixed part (libraries, meshes, buffers). "
-             "Granary's peak holds its parsed scene too: these packings come as listed grains "
-             "(positions and velocities), a JSON document and its jansson tree of 6 numbers per "
-             "grain, and the scene's copy of them, which a poured scene does not have. The last "
-             "column is what the engine itself holds (`granary run` prints it: grains, "
-             "neighbour list, contact histories, scratch), from its own accounting of its "
-             "allocations.\n")
+             "These packings come to Granary as an H5MD grain file (`grains.list.file`); the "
+             "CLI hands the grains to the engine and frees its own arrays before the first "
+             "neighbour build, so the peak holds them once. The last column is what the engine "
+             "itself holds (`granary run` prints it: grains, neighbour list, contact histories, "
+             "scratch), from its own accounting of its allocations, which counts capacity never "
+             "touched (the list's headroom), so it can exceed the RSS slope.\n")
     w.append("| N | steps | LIGGGHTS 1 rank p-steps/s | LIGGGHTS 2 ranks | Granary 1 thread | "
              "Granary 2 threads | Granary/LIGGGHTS 1 core | peak RSS LIGGGHTS / Granary (MB) | "
              "RSS per grain LIGGGHTS / Granary (kB) | marginal kB per grain LIGGGHTS / Granary | "
