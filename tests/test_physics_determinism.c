@@ -170,6 +170,48 @@ static void check_restore(char *json, Saver *saver, int threads, const Outcome *
     gr_state_free(&saver->state);
 }
 
+/* The engine keeps no copy of the listed grains: gr_sim_create_freeing frees
+ * the caller's arrays before the first neighbour build, and the run, its
+ * state hash and a state saved from it must be those of gr_sim_create. */
+static void check_freeing(const Outcome *ref)
+{
+    char *json = lattice_json();
+    GrScene scene;
+    GrError err;
+    GrStatus st = pu_parse(json, &scene, &err);
+    free(json);
+    if (st != GR_OK) {
+        CHECK(0, "lattice rejected");
+        return;
+    }
+    long n = scene.grains.n;
+    GrSim *sim = gr_sim_create_freeing(&scene, &(GrRunOptions){.threads = 2}, &err);
+    CHECK(sim != NULL, "gr_sim_create_freeing failed: %s", err.message);
+    CHECK(!scene.grains.position && !scene.grains.velocity && !scene.grains.diameter &&
+              !scene.grains.material,
+          "the caller's grain arrays are still there");
+    CHECK(scene.grains.n == n, "the grain count went from %ld to %ld", n, scene.grains.n);
+    if (!sim)
+        return;
+    CHECK(gr_sim_scene(sim)->grains.n == n && !gr_sim_scene(sim)->grains.position,
+          "the engine's scene should keep the count and no arrays");
+    Saver saver = {.target = 3};
+    GrObserver obs = {.user = &saver, .on_sync = on_sync};
+    st = gr_sim_run(sim, &obs, &err);
+    CHECK(st == GR_OK, "run failed: %s", err.message);
+    uint64_t h = gr_sim_state_hash(sim);
+    printf("  lattice, created freeing the scene's grains: hash %016llx\n", (unsigned long long)h);
+    CHECK(h == ref->hash, "freeing the grains changed the run: %016llx != %016llx",
+          (unsigned long long)h, (unsigned long long)ref->hash);
+    gr_sim_free(sim);
+    gr_scene_free(&scene);
+    /* the state's scene hash, taken from the engine's cached prefix, must match
+     * the one a fresh parse of the scene gives */
+    CHECK(saver.saved, "no sync point reached");
+    if (saver.saved)
+        check_restore(lattice_json(), &saver, 1, ref);
+}
+
 int main(void)
 {
     Outcome a = run(1, 1, NULL);
@@ -206,5 +248,7 @@ int main(void)
     CHECK(lsaver.saved, "no sync point reached in the lattice run");
     if (lsaver.saved)
         check_restore(lattice_json(), &lsaver, 2, &l1);
+    if (l1.ok)
+        check_freeing(&l1);
     return check_exit();
 }
