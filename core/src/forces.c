@@ -285,33 +285,68 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
     st->wall_s = gr_wall_seconds() - tw;
 }
 
-/* Each thread works through the slabs of its own block (GrNeigh.own), even
- * ones, then after a barrier odd ones: a slab's pairs reach only the next
- * slab, so no two threads write one grain at once. */
+/* The forces on slab k's grains come from slabs k - 1 and k only, and their
+ * order is fixed as if every even slab ran before every odd one: an odd slab
+ * runs after both its neighbours. An odd slab at the edge of a thread's block
+ * (a neighbour owned by another thread) waits for the barrier; every other
+ * slab runs in phase 0, in the order 0, 2, 1, 4, 3, ..., so the records a slab
+ * shares with the one below are still in cache. The sums, and so the bits,
+ * are those of the plain colour order for any thread count. */
+static inline int waits_for_barrier(const GrNeigh *nb, int k0, int k1, int k)
+{
+    return (k & 1) && (k - 1 < k0 || (k + 1 >= k1 && k + 1 < nb->nslab));
+}
+
+static inline __attribute__((always_inline)) void run_block(GrSim *sim, int k0, int k1, int phase,
+                                                            const int rot, const int vir,
+                                                            SlabStat *st,
+                                                            GrContactRef *restrict cont)
+{
+    const GrNeigh *nb = &sim->nb;
+    if (phase == 1) {
+        if (waits_for_barrier(nb, k0, k1, k0))
+            slab_forces(sim, k0, rot, vir, &st[k0], cont);
+        if (k1 - 1 > k0 && waits_for_barrier(nb, k0, k1, k1 - 1))
+            slab_forces(sim, k1 - 1, rot, vir, &st[k1 - 1], cont);
+        return;
+    }
+    for (int k = k0; k < k1; k++) {
+        if (k & 1)
+            continue;
+        slab_forces(sim, k, rot, vir, &st[k], cont);
+        if (k - 1 >= k0 && !waits_for_barrier(nb, k0, k1, k - 1))
+            slab_forces(sim, k - 1, rot, vir, &st[k - 1], cont);
+    }
+    /* an odd top slab of the whole column: both neighbours done, none above */
+    if (((k1 - 1) & 1) && k1 - 1 > k0 && !waits_for_barrier(nb, k0, k1, k1 - 1))
+        slab_forces(sim, k1 - 1, rot, vir, &st[k1 - 1], cont);
+}
+
+/* Each thread works through the slabs of its own block (GrNeigh.own), then
+ * after a barrier through the edge slabs that wait for it. */
 static inline __attribute__((always_inline)) void run_slabs(GrSim *sim, const int rot,
                                                             const int vir, SlabStat *st)
 {
     const GrNeigh *nb = &sim->nb;
     const int nt = nb->nown > 1 ? nb->nown : 1;
     if (nt == 1) {
-        /* the same colour order as with threads: the same sums */
-        for (int phase = 0; phase < 2; phase++)
-            for (int k = phase; k < nb->nslab; k += 2)
-                slab_forces(sim, k, rot, vir, &st[k], sim->nb.cont[0]);
+        run_block(sim, 0, nb->nslab, 0, rot, vir, st, sim->nb.cont[0]);
         return;
     }
+    double *busy = sim->nb.busy;
 #pragma omp parallel num_threads(nt)
     {
         const int t = omp_get_thread_num();
         const int k0 = nb->own[t], k1 = nb->own[t + 1];
-        for (int phase = 0; phase < 2; phase++) {
-            for (int k = k0 + ((k0 & 1) != phase); k < k1; k += 2)
-                slab_forces(sim, k, rot, vir, &st[k], nb->cont[t]);
-            if (phase == 0) {
+        const double t0 = omp_get_wtime();
+        run_block(sim, k0, k1, 0, rot, vir, st, nb->cont[t]);
+        const double t1 = omp_get_wtime();
 #pragma omp barrier
-            }
-        }
+        const double t2 = omp_get_wtime();
+        run_block(sim, k0, k1, 1, rot, vir, st, nb->cont[t]);
+        busy[t] += (t1 - t0) + (omp_get_wtime() - t2);
     }
+    sim->nb.busy_steps++;
 }
 
 void gr_forces(GrSim *sim)

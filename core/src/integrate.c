@@ -157,7 +157,10 @@ GrStatus gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, 
         const int t = omp_get_thread_num();
         long i0, i1;
         owned_range(sim, t, &i0, &i1);
+        const double t0 = nt > 1 ? omp_get_wtime() : 0.0;
         kick_drift(sim, i0, i1, pending, &acc[t]);
+        if (nt > 1)
+            sim->nb.busy[t] += omp_get_wtime() - t0;
     }
     sim->kick_pending = 0;
     double dmax = 0.0;

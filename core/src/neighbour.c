@@ -604,9 +604,35 @@ static GrStatus build_hits(GrSim *sim, GrError *err)
  * carried into this list: the law, gather and scatter), its wall hits and its
  * grains (the second kick), weighted by their costs per item measured on the
  * silo bench (about 2.5, 11, 15 and 4 ns). The threads meet at a barrier
- * after each colour, so with two threads the cut minimises the sum over
- * the colours of the larger thread's share; with more, blocks of equal total
- * cost. */
+ * before the edge slab that both blocks touch (the odd one of the two at the
+ * cut, gr_forces), so with two threads the cut minimises the larger share of
+ * the rest plus that slab, plus the larger share of the kicks; with more,
+ * blocks of equal total cost.
+ *
+ * Each share is divided by its thread's measured speed (update_speeds): on a
+ * shared machine one core can run persistently slower than the other, and the
+ * model's weights are only averages, so a cut by counts alone leaves one
+ * thread waiting. The speeds move only who does the work, never a sum. */
+static void update_speeds(GrNeigh *nb, int nt)
+{
+    const int measured = nb->nown == nt && nb->busy_steps > 0;
+    double sp[GR_MAX_OWNERS], mean = 0.0;
+    for (int t = 0; t < nt && measured; t++) {
+        double work = nb->block_cost[t] * (double)nb->busy_steps;
+        sp[t] = nb->busy[t] > 0.0 && work > 0.0 ? work / nb->busy[t] : 0.0;
+        mean += sp[t] / nt;
+    }
+    for (int t = 0; t < nt; t++) {
+        double old = nb->speed[t] > 0.0 ? nb->speed[t] : 1.0;
+        double now = measured && mean > 0.0 && sp[t] > 0.0 ? sp[t] / mean : old;
+        /* half the new measurement: a rebuild's few steps are noisy */
+        double v = 0.5 * (old + now);
+        nb->speed[t] = v < 0.25 ? 0.25 : (v > 4.0 ? 4.0 : v);
+        nb->busy[t] = 0.0;
+    }
+    nb->busy_steps = 0;
+}
+
 static void assign_owners(GrSim *sim)
 {
     GrNeigh *nb = &sim->nb;
@@ -616,6 +642,8 @@ static void assign_owners(GrSim *sim)
         nt = GR_MAX_OWNERS;
     if (nt < 1)
         nt = 1;
+    if (nt > 1)
+        update_speeds(nb, nt);
     nb->nown = nt;
     nb->own[0] = 0;
     nb->own[nt] = ns;
@@ -633,26 +661,33 @@ static void assign_owners(GrSim *sim)
                   6.0 * (double)(nb->slab_hit_start[k + 1] - nb->slab_hit_start[k]);
     }
     if (nt == 2) {
-        /* sums below and above each cut, per colour */
-        double tot[3] = {0, 0, 0};
+        /* sums below and above each cut: forces, kicks */
+        double tot[2] = {0, 0};
         for (int k = 0; k < ns; k++) {
-            tot[k & 1] += cost[k];
-            tot[2] += grain_cost[k];
+            tot[0] += cost[k];
+            tot[1] += grain_cost[k];
         }
-        double lo[3] = {0, 0, 0}, best = INFINITY;
+        const double s0 = nb->speed[0], s1 = nb->speed[1];
+        double lo[2] = {0, 0}, best = INFINITY, best_lo = 0.0;
         int best_m = ns / 2;
         for (int m = 1; m < ns; m++) {
-            lo[(m - 1) & 1] += cost[m - 1];
-            lo[2] += grain_cost[m - 1];
-            double w = 0.0;
-            for (int c = 0; c < 3; c++)
-                w += fmax(lo[c], tot[c] - lo[c]);
+            lo[0] += cost[m - 1];
+            lo[1] += grain_cost[m - 1];
+            /* the edge slab after the barrier: m - 1 (below the cut) or m */
+            const int below = (m - 1) & 1;
+            const double edge = cost[below ? m - 1 : m];
+            double w = fmax((lo[0] - (below ? edge : 0.0)) / s0,
+                            (tot[0] - lo[0] - (below ? 0.0 : edge)) / s1) +
+                       edge / (below ? s0 : s1) + fmax(lo[1] / s0, (tot[1] - lo[1]) / s1);
             if (w < best) {
                 best = w;
                 best_m = m;
+                best_lo = lo[0] + lo[1];
             }
         }
         nb->own[1] = best_m;
+        nb->block_cost[0] = best_lo;
+        nb->block_cost[1] = tot[0] + tot[1] - best_lo;
         return;
     }
     double prefix[131], total = 0.0;
@@ -661,9 +696,13 @@ static void assign_owners(GrSim *sim)
         total += cost[k] + grain_cost[k];
         prefix[k + 1] = total;
     }
+    double speed_sum = 0.0, speed_below = 0.0;
+    for (int t = 0; t < nt; t++)
+        speed_sum += nb->speed[t];
     int k = 0;
     for (int t = 1; t < nt; t++) {
-        double target = total * t / nt;
+        speed_below += nb->speed[t - 1];
+        double target = total * speed_below / speed_sum;
         /* at least one slab per block, leaving one for each block after */
         int kmin = k + 1, kmax = ns - (nt - t);
         k = kmin;
@@ -671,6 +710,8 @@ static void assign_owners(GrSim *sim)
             k++;
         nb->own[t] = k;
     }
+    for (int t = 0; t < nt; t++)
+        nb->block_cost[t] = prefix[nb->own[t + 1]] - prefix[nb->own[t]];
 }
 
 /* Each thread's contact buffer holds the contacts of one slab at a time: room

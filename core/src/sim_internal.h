@@ -97,6 +97,14 @@ typedef struct GrNeigh {
      * the work depends on the thread count, never the order of any sum. */
     int nown;
     int32_t own[GR_MAX_OWNERS + 1];
+    /* measured balance: each thread's busy seconds in the force pass and the
+     * kicks since the last cut, against the modelled cost of its block, give
+     * its speed relative to the others (cores of a shared machine differ), by
+     * which the next cut is weighted */
+    double busy[GR_MAX_OWNERS];
+    double block_cost[GR_MAX_OWNERS]; /* modelled cost of each block per step */
+    double speed[GR_MAX_OWNERS];      /* relative speeds, mean 1; 0 = not measured yet */
+    long busy_steps;                  /* force passes since the last cut */
     /* wall contacts */
     GrWallHit *hits;
     long nhits, hits_cap;
