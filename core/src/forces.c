@@ -125,6 +125,7 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
     }
 
     /* pass B: the law in chunks, scattered in order */
+    const int pf = nb->prefetch;
     GrContactChunk ch;
     const GrPairCoef *uc = nb->one_mat >= 0 ? &sim->coef[nb->one_mat][nb->one_mat] : NULL;
     int32_t prev = -1;
@@ -132,6 +133,16 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
     for (long b = 0; b < nc; b += GR_CHUNK) {
         const int nl = nc - b < GR_CHUNK ? (int)(nc - b) : GR_CHUNK;
         const GrContactRef *e = cont + b;
+        /* the next chunk's histories and its far grains' force records: when
+         * the working set is larger than the cache they are no longer there
+         * from the pass before (GrNeigh.prefetch) */
+        for (long l = b + GR_CHUNK; pf && l < nc && l < b + 2 * GR_CHUNK; l++) {
+            if (rot) {
+                __builtin_prefetch(&hist[3 * (long)cont[l].p], 1);
+                __builtin_prefetch(&trq[cont[l].j], 1);
+            }
+            __builtin_prefetch(&frc[cont[l].j], 1);
+        }
         for (int l = 0; l < nl; l++) {
             const int32_t i = e[l].i, j = e[l].j;
             const GrV4 pi = pos[i], pj = pos[j];

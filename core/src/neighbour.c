@@ -763,6 +763,21 @@ static GrStatus first_room(GrSim *sim, GrError *err)
     return GR_OK;
 }
 
+/* Above this working set the force pass prefetches: measured on the bench's
+ * machine, prefetching costs 2 to 4% up to 20,000 grains (about 5 MB, in
+ * cache anyway) and gains 3% at 40,000 (11 MB), 10% at 80,000 and 7% at
+ * 300,000 grains, one thread. */
+#define GR_PREFETCH_BYTES (8u << 20)
+
+/* The bytes the force pass streams through: the grains' records and the
+ * contact histories. */
+static size_t working_set_bytes(const GrSim *sim)
+{
+    size_t per_grain = (sim->rotation ? 5 : 3) * sizeof(GrV4);
+    size_t hist = sim->rotation ? (size_t)sim->nb.cap * 3 * sizeof(double) : 0;
+    return (size_t)sim->s.n * per_grain + hist;
+}
+
 GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err)
 {
     GrNeigh *nb = &sim->nb;
@@ -785,6 +800,7 @@ GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err)
     if (st != GR_OK)
         return st;
     assign_owners(sim);
+    nb->prefetch = working_set_bytes(sim) > GR_PREFETCH_BYTES;
     st = size_contact_buffers(sim, err);
     if (st != GR_OK)
         return st;

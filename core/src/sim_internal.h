@@ -105,6 +105,9 @@ typedef struct GrNeigh {
     double block_cost[GR_MAX_OWNERS]; /* modelled cost of each block per step */
     double speed[GR_MAX_OWNERS];      /* relative speeds, mean 1; 0 = not measured yet */
     long busy_steps;                  /* force passes since the last cut */
+    /* the force pass prefetches the next chunk's histories and force records
+     * (set at each rebuild when the records and histories outgrow the cache) */
+    int prefetch;
     /* wall contacts */
     GrWallHit *hits;
     long nhits, hits_cap;
