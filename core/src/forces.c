@@ -137,11 +137,14 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
          * the working set is larger than the cache they are no longer there
          * from the pass before (GrNeigh.prefetch) */
         for (long l = b + GR_CHUNK; pf && l < nc && l < b + 2 * GR_CHUNK; l++) {
+            const int32_t j = cont[l].j;
             if (rot) {
                 __builtin_prefetch(&hist[3 * (long)cont[l].p], 1);
-                __builtin_prefetch(&trq[cont[l].j], 1);
+                __builtin_prefetch(&trq[j], 1);
+                __builtin_prefetch(&omg[j], 0);
             }
-            __builtin_prefetch(&frc[cont[l].j], 1);
+            __builtin_prefetch(&frc[j], 1);
+            __builtin_prefetch(&vel[j], 0);
         }
         for (int l = 0; l < nl; l++) {
             const int32_t i = e[l].i, j = e[l].j;
