@@ -5,7 +5,7 @@
 #
 #   tests/bench/run.sh [PART...] [--out DIR] [--redo STEP...] [--max-size N]
 #
-# PART: liggghts granary contacts sizes dtstudy savings profile report, or all
+# PART: liggghts granary contacts sizes resultsize dtstudy savings profile report, or all
 # (the default).
 # Finished parts are kept in DIR/results/*.json (default build-bench/bench)
 # and not run again; `report` alone rebuilds RESULTS.md from them.

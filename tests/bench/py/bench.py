@@ -321,11 +321,11 @@ def sizes(args, cli):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("parts", nargs="*", default=["all"],
-                    help="liggghts granary contacts sizes dtstudy savings profile report all "
+                    help="liggghts granary contacts sizes resultsize dtstudy savings profile report all "
                          "(default all)")
     ap.add_argument("--out", default=os.path.join(ROOT, "build-bench", "bench"))
     ap.add_argument("--redo", nargs="*", default=[],
-                    help="re-measure: prepare timing full sizes savings profile (the named steps)")
+                    help="re-measure: prepare timing full sizes resultsize savings profile (the named steps)")
     ap.add_argument("--max-size", type=int, default=300000, help="largest packing of the size runs")
     ap.add_argument("--dt-grains", type=int, default=N_GRAINS,
                     help="grains of the time-step study's silo (each of its 8 runs is a whole "
@@ -335,8 +335,8 @@ def main():
     args = ap.parse_args()
     parts = set(args.parts)
     if "all" in parts:
-        parts = {"liggghts", "granary", "contacts", "sizes", "dtstudy", "savings", "profile",
-                 "report"}
+        parts = {"liggghts", "granary", "contacts", "sizes", "resultsize", "dtstudy", "savings",
+                 "profile", "report"}
     cli = granary.find_cli(ROOT)
     if not cli:
         print("granary CLI not found (build it, or set GRANARY=path): Granary columns stay empty")
@@ -352,6 +352,9 @@ def main():
         contact_cases(args, cli)
     if "sizes" in parts:
         sizes(args, cli)
+    if "resultsize" in parts and cli:
+        import resultsize
+        resultsize.run(args, cli, ROOT)
     if "dtstudy" in parts and cli:
         import dtstudy
         dtstudy.run(args, cli, args.dt_grains)

@@ -301,6 +301,8 @@ def write(out, path):
             marg[0], marg[1], f((gr.get("1") or {}).get("engine_bytes_per_grain"), "%.0f")))
         prev = (int(n), rl, rg)
     w.append("")
+    sizes_fit(w, S)
+    resultsize_section(w, _load(out, "resultsize") or {})
 
     w.append("## Time step and stiffness (Granary)\n")
     if not T:
@@ -340,6 +342,53 @@ def write(out, path):
         w.append(open(changes).read().split("\n", 2)[2].strip() + "\n")
     with open(path, "w") as fh:
         fh.write("\n".join(w) + "\n")
+
+
+def sizes_fit(w, S):
+    """Granary's peak RSS as a fixed base plus a cost per grain: the
+    least-squares line through every size, 1 thread."""
+    pts = [(int(n), (r.get("granary", {}).get("1") or {}).get("peak_rss_kb")) for n, r in S.items()]
+    pts = sorted((n, kb) for n, kb in pts if kb)
+    if len(pts) < 2:
+        return
+    import numpy as np
+    n = np.array([p[0] for p in pts], float)
+    kb = np.array([p[1] for p in pts], float)
+    slope, base = np.polyfit(n, kb * 1024.0, 1)
+    w.append("Granary's peak RSS, fitted over these sizes (1 thread) as a base plus a cost per "
+             "grain: **%.0f bytes per grain** above a base of %.0f MB; the paper's 3e5 grains "
+             "would then peak at %.0f MB.\n" % (slope, base / 1e6, (base + 3e5 * slope) / 1e6))
+
+
+def resultsize_section(w, R):
+    if not R.get("run"):
+        return
+    import resultsize
+    m = R["run"]
+    p = resultsize.predict(R)
+    w.append("### The result file of the paper's full scene\n")
+    w.append("`api/scenes/silo-paper.json` (Ds 30 mm, D 15 mm, %d grains, fields every %d steps "
+             "on %.0f mm bins, no particle snapshots) takes hours; its result file is predicted "
+             "from a run of the same scene with a %.0f mm column (%d grains, %.0f s of wall time "
+             "on %d threads; `tests/bench/py/resultsize.py`): its %d field snapshots cost "
+             "%.0f + %.2f bytes per bin holding grains (deflated, from the file's chunk index), "
+             "its file %.2f MB of which %.2f MB fields, and Q = %.0f grains/s (Q/Q_B %.3f), "
+             "which does not depend on the column's height.\n" % (
+                 R["paper"]["grains"]["fill"]["count"], R["paper"]["outputs"]["fields"]["every"],
+                 R["paper"]["outputs"]["fields"]["bin_size"] * 1e3, (m["nz"] - 2),
+                 m["grains"], m.get("wall_s") or float("nan"), resultsize.THREADS,
+                 m["snapshots"], p["intercept_bytes"], p["slope_bytes_per_bin"],
+                 m["file_bytes"] / 1e6, m["field_bytes"] / 1e6, m["steady_rate"],
+                 m["steady_rate"] / m["beverloo_rate"]))
+    w.append("| paper scene | value |")
+    w.append("|---|---|")
+    w.append("| field grid | %d x %d bins |" % (p["nr"], p["nz"]))
+    w.append("| discharge (at the measured Q) | %.1f s, %d snapshots |" % (p["discharge_s"], p["snapshots"]))
+    w.append("| fields | %.1f MB |" % (p["field_bytes"] / 1e6))
+    w.append("| series, stages, packing, scene | %.1f MB |" % (p["other_bytes"] / 1e6))
+    w.append("| **result file** | **%.1f MB** (target: under 50) |" % (p["total_bytes"] / 1e6))
+    w.append("| fields if nothing were compressed | %.1f MB |" % (p["raw_field_bytes"] / 1e6))
+    w.append("")
 
 
 def dt_advice(w, T):
