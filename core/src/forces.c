@@ -10,6 +10,8 @@
  * (normal forces only, no history, no torques), so a scene that needs no
  * rotation pays for none. */
 #include <math.h>
+#include <sched.h>
+#include <stdatomic.h>
 #include <string.h>
 
 #include <omp.h>
@@ -301,66 +303,106 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
 
 /* The forces on slab k's grains come from slabs k - 1 and k only, and their
  * order is fixed as if every even slab ran before every odd one: an odd slab
- * runs after both its neighbours. An odd slab at the edge of a thread's block
- * (a neighbour owned by another thread) waits for the barrier; every other
- * slab runs in phase 0, in the order 0, 2, 1, 4, 3, ..., so the records a slab
- * shares with the one below are still in cache. The sums, and so the bits,
- * are those of the plain colour order for any thread count. */
-static inline int waits_for_barrier(const GrNeigh *nb, int k0, int k1, int k)
+ * runs after both its neighbours. Each thread runs its block in the order
+ * 0, 2, 1, 4, 3, ..., so the records a slab shares with the one below are
+ * still in cache. At a cut between two blocks one of the two slabs beside it
+ * is odd (the edge slab) and needs the other, an even slab of the next block:
+ * that block runs its even slab first and raises the cut's flag, and the edge
+ * slab, run last, waits for the flag (raised long before, as a rule). No
+ * barrier: the sums, and so the bits, are those of the plain colour order for
+ * any thread count. */
+static inline void raise_flag(GrNeigh *nb, int cut, long epoch)
 {
-    return (k & 1) && (k - 1 < k0 || (k + 1 >= k1 && k + 1 < nb->nslab));
+    atomic_store_explicit(&nb->cut_flag[cut].epoch, epoch, memory_order_release);
 }
 
-static inline __attribute__((always_inline)) void run_block(GrSim *sim, int k0, int k1, int phase,
+static inline void cpu_relax(void)
+{
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+}
+
+/* Spins a little, then yields: with more threads than free cores the thread
+ * that raises the flag may be waiting for this one's core. */
+static inline void wait_flag(GrNeigh *nb, int cut, long epoch)
+{
+    for (int spins = 0;
+         atomic_load_explicit(&nb->cut_flag[cut].epoch, memory_order_acquire) != epoch; spins++) {
+        if (spins < 4096)
+            cpu_relax();
+        else
+            sched_yield();
+    }
+}
+
+static inline __attribute__((always_inline)) void run_block(GrSim *sim, int t, long epoch,
                                                             const int rot, const int vir,
                                                             SlabStat *st,
                                                             GrContactRef *restrict cont)
 {
-    const GrNeigh *nb = &sim->nb;
-    if (phase == 1) {
-        if (waits_for_barrier(nb, k0, k1, k0))
-            slab_forces(sim, k0, rot, vir, &st[k0], cont);
-        if (k1 - 1 > k0 && waits_for_barrier(nb, k0, k1, k1 - 1))
-            slab_forces(sim, k1 - 1, rot, vir, &st[k1 - 1], cont);
-        return;
+    GrNeigh *nb = &sim->nb;
+    const int ns = nb->nslab, nt = nb->nown > 1 ? nb->nown : 1;
+    const int k0 = nt > 1 ? nb->own[t] : 0, k1 = nt > 1 ? nb->own[t + 1] : ns;
+    /* cuts: t below the block, t + 1 above it (0 and nt: the column's ends) */
+    const int edge_lo = (k0 & 1) && t > 0;            /* k0 odd: needs k0 - 1 */
+    const int edge_hi = ((k1 - 1) & 1) && t < nt - 1; /* k1 - 1 odd: needs k1 */
+    const int first_hi = !((k1 - 1) & 1) && t < nt - 1 && k1 - 1 > k0;
+    /* the even slabs the next blocks' edge slabs wait for */
+    if (!(k0 & 1)) {
+        slab_forces(sim, k0, rot, vir, &st[k0], cont);
+        if (t > 0)
+            raise_flag(nb, t, epoch);
+        if (k1 - 1 == k0 && t < nt - 1) /* a one-slab block: also the top one */
+            raise_flag(nb, t + 1, epoch);
     }
-    for (int k = k0; k < k1; k++) {
+    if (first_hi) {
+        slab_forces(sim, k1 - 1, rot, vir, &st[k1 - 1], cont);
+        raise_flag(nb, t + 1, epoch);
+    }
+    for (int k = k0 + 1; k < k1; k++) {
         if (k & 1)
             continue;
-        slab_forces(sim, k, rot, vir, &st[k], cont);
-        if (k - 1 >= k0 && !waits_for_barrier(nb, k0, k1, k - 1))
+        if (!(first_hi && k == k1 - 1))
+            slab_forces(sim, k, rot, vir, &st[k], cont);
+        if (k - 1 > k0) /* k0 itself, when odd, is an edge slab */
             slab_forces(sim, k - 1, rot, vir, &st[k - 1], cont);
     }
-    /* an odd top slab of the whole column: both neighbours done, none above */
-    if (((k1 - 1) & 1) && k1 - 1 > k0 && !waits_for_barrier(nb, k0, k1, k1 - 1))
+    /* the top odd slab: of the whole column (both neighbours done), or the
+     * edge slab below the next block's first */
+    const int top_odd = ((k1 - 1) & 1) && k1 - 1 > k0;
+    if (top_odd && edge_hi)
+        wait_flag(nb, t + 1, epoch);
+    if (top_odd)
         slab_forces(sim, k1 - 1, rot, vir, &st[k1 - 1], cont);
+    if (edge_lo) {
+        wait_flag(nb, t, epoch);
+        if (k1 - 1 == k0 && edge_hi) /* a one-slab block: it needs both */
+            wait_flag(nb, t + 1, epoch);
+        slab_forces(sim, k0, rot, vir, &st[k0], cont);
+    }
 }
 
-/* Each thread works through the slabs of its own block (GrNeigh.own), then
- * after a barrier through the edge slabs that wait for it. */
+/* Each thread works through the slabs of its own block (GrNeigh.own). */
 static inline __attribute__((always_inline)) void run_slabs(GrSim *sim, const int rot,
                                                             const int vir, SlabStat *st)
 {
-    const GrNeigh *nb = &sim->nb;
+    GrNeigh *nb = &sim->nb;
     const int nt = nb->nown > 1 ? nb->nown : 1;
     if (nt == 1) {
-        run_block(sim, 0, nb->nslab, 0, rot, vir, st, sim->nb.cont[0]);
+        run_block(sim, 0, 0, rot, vir, st, sim->nb.cont[0]);
         return;
     }
-    double *busy = sim->nb.busy;
+    const long epoch = ++nb->cut_epoch;
+    double *busy = nb->busy;
 #pragma omp parallel num_threads(nt)
     {
         const int t = omp_get_thread_num();
-        const int k0 = nb->own[t], k1 = nb->own[t + 1];
         const double t0 = omp_get_wtime();
-        run_block(sim, k0, k1, 0, rot, vir, st, nb->cont[t]);
-        const double t1 = omp_get_wtime();
-#pragma omp barrier
-        const double t2 = omp_get_wtime();
-        run_block(sim, k0, k1, 1, rot, vir, st, nb->cont[t]);
-        busy[t] += (t1 - t0) + (omp_get_wtime() - t2);
+        run_block(sim, t, epoch, rot, vir, st, nb->cont[t]);
+        busy[t] += omp_get_wtime() - t0;
     }
-    sim->nb.busy_steps++;
+    nb->busy_steps++;
 }
 
 void gr_forces(GrSim *sim)

@@ -603,10 +603,9 @@ static GrStatus build_hits(GrSim *sim, GrError *err)
  * is estimated from its pairs (the contact test), its live pairs (contacts
  * carried into this list: the law, gather and scatter), its wall hits and its
  * grains (the second kick), weighted by their costs per item measured on the
- * silo bench (about 2.5, 11, 15 and 4 ns). The threads meet at a barrier
- * before the edge slab that both blocks touch (the odd one of the two at the
- * cut, gr_forces), so with two threads the cut minimises the larger share of
- * the rest plus that slab, plus the larger share of the kicks; with more,
+ * silo bench (about 2.5, 11, 15 and 4 ns). The threads meet at the end of
+ * the force pass and of the kicks, so with two threads the cut minimises the
+ * larger share of the forces plus the larger share of the kicks; with more,
  * blocks of equal total cost.
  *
  * Each share is divided by its thread's measured speed (update_speeds): on a
@@ -673,12 +672,8 @@ static void assign_owners(GrSim *sim)
         for (int m = 1; m < ns; m++) {
             lo[0] += cost[m - 1];
             lo[1] += grain_cost[m - 1];
-            /* the edge slab after the barrier: m - 1 (below the cut) or m */
-            const int below = (m - 1) & 1;
-            const double edge = cost[below ? m - 1 : m];
-            double w = fmax((lo[0] - (below ? edge : 0.0)) / s0,
-                            (tot[0] - lo[0] - (below ? 0.0 : edge)) / s1) +
-                       edge / (below ? s0 : s1) + fmax(lo[1] / s0, (tot[1] - lo[1]) / s1);
+            double w =
+                fmax(lo[0] / s0, (tot[0] - lo[0]) / s1) + fmax(lo[1] / s0, (tot[1] - lo[1]) / s1);
             if (w < best) {
                 best = w;
                 best_m = m;

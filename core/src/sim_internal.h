@@ -105,6 +105,13 @@ typedef struct GrNeigh {
     double block_cost[GR_MAX_OWNERS]; /* modelled cost of each block per step */
     double speed[GR_MAX_OWNERS];      /* relative speeds, mean 1; 0 = not measured yet */
     long busy_steps;                  /* force passes since the last cut */
+    /* the hand-over at each cut between blocks (gr_forces): the force pass's
+     * number once the even slab beside the cut has run, one cache line each */
+    struct {
+        _Atomic long epoch;
+        char pad[56];
+    } cut_flag[GR_MAX_OWNERS + 1];
+    long cut_epoch;
     /* the force pass prefetches the next chunk's histories and force records
      * (set at each rebuild when the records and histories outgrow the cache) */
     int prefetch;
