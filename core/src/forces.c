@@ -383,14 +383,30 @@ static inline __attribute__((always_inline)) void run_block(GrSim *sim, int t, l
     }
 }
 
+/* One thread's block with the loops compiled for the scene's variant: the
+ * body of a parallel region is outlined before inlining, so the variant must
+ * be chosen inside it, not passed in as a constant. */
+static void run_block_variant(GrSim *sim, int t, long epoch, SlabStat *st,
+                              GrContactRef *restrict cont)
+{
+    const int rot = sim->rotation, vir = sim->want_virial;
+    if (rot && vir)
+        run_block(sim, t, epoch, 1, 1, st, cont);
+    else if (rot)
+        run_block(sim, t, epoch, 1, 0, st, cont);
+    else if (vir)
+        run_block(sim, t, epoch, 0, 1, st, cont);
+    else
+        run_block(sim, t, epoch, 0, 0, st, cont);
+}
+
 /* Each thread works through the slabs of its own block (GrNeigh.own). */
-static inline __attribute__((always_inline)) void run_slabs(GrSim *sim, const int rot,
-                                                            const int vir, SlabStat *st)
+static void run_slabs(GrSim *sim, SlabStat *st)
 {
     GrNeigh *nb = &sim->nb;
     const int nt = nb->nown > 1 ? nb->nown : 1;
     if (nt == 1) {
-        run_block(sim, 0, 0, rot, vir, st, sim->nb.cont[0]);
+        run_block_variant(sim, 0, 0, st, nb->cont[0]);
         return;
     }
     const long epoch = ++nb->cut_epoch;
@@ -399,7 +415,7 @@ static inline __attribute__((always_inline)) void run_slabs(GrSim *sim, const in
     {
         const int t = omp_get_thread_num();
         const double t0 = omp_get_wtime();
-        run_block(sim, t, epoch, rot, vir, st, nb->cont[t]);
+        run_block_variant(sim, t, epoch, st, nb->cont[t]);
         busy[t] += omp_get_wtime() - t0;
     }
     nb->busy_steps++;
@@ -408,16 +424,7 @@ static inline __attribute__((always_inline)) void run_slabs(GrSim *sim, const in
 void gr_forces(GrSim *sim)
 {
     SlabStat st[130];
-    const int rot = sim->rotation;
-    const int vir = sim->want_virial;
-    if (rot && vir)
-        run_slabs(sim, 1, 1, st);
-    else if (rot)
-        run_slabs(sim, 1, 0, st);
-    else if (vir)
-        run_slabs(sim, 0, 1, st);
-    else
-        run_slabs(sim, 0, 0, st);
+    run_slabs(sim, st);
 
     /* reductions in slab order: deterministic */
     double maxov = 0.0;
