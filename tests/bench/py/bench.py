@@ -33,8 +33,10 @@ TIMING_STEPS = 5000
 # Each timing configuration runs this many times, the two codes taking turns
 # (LIGGGHTS' layouts, then Granary's thread counts, then again), and keeps its
 # fastest run: on a shared machine the slower repeats measure the neighbours'
-# load, not the code, and taking turns gives both codes the same conditions.
-TIMING_REPEATS = 3
+# load, not the code, and taking turns gives both codes the same conditions
+# (5: on this kind of shared machine 3 turns left the 2-core columns 20 to
+# 30% apart between sessions an hour apart).
+TIMING_REPEATS = 5
 
 
 def add_timing(args, timing, tag, r):

@@ -47,7 +47,9 @@ def run(args, cli, timing_scene):
 
 # What each function of the profile is, for the report.
 WHAT = {
-    "gr_forces": "force pass: contact test over the list's pairs, gather, scatter, wall contacts",
+    "run_block_variant": "force pass: contact test over the list's pairs, gather, scatter, "
+                         "wall contacts",
+    "gr_forces": "force pass: the reductions over slabs and walls",
     "forces": "force pass: contact test over the list's pairs, gather, scatter, wall contacts",
     "place_carries": "neighbour rebuild: finding each carried history's new pair",
     "move_carries": "neighbour rebuild: moving the carried histories into place",

@@ -507,7 +507,11 @@ def profile_section(w, P, G, L):
         sc = {k: ratio(v, g2["parts_s"].get(k)) for k, v in g1["parts_s"].items()
               if v > 0.05 and k != "walls"}
         w.append("Each part's speed-up from 1 to 2 threads on the timing run (the fastest run of "
-                 "each): %s. The force pass is split into blocks of slabs of about equal work, one "
-                 "per thread; the rebuild has serial steps (the counting sort's prefix sums, "
-                 "moving the carried histories) and scales least.\n"
+                 "each): %s. The force pass is split into blocks of slabs of about equal work "
+                 "(weighted by each thread's measured speed), one per thread, with no barrier "
+                 "inside; the integration is the same blocks' grains, whose counts are not equal "
+                 "when the forces are, plus a serial tail (exits, the piston); the rebuild has "
+                 "serial steps (the counting sort's prefix sums, moving the carried histories) and "
+                 "scales least. Between the parts the other thread waits: `perf` puts 9 to 10%% "
+                 "of a 2-thread run's samples in OpenMP's waiting.\n"
                  % ", ".join("%s %sx" % (k, f(v, "%.2f")) for k, v in sc.items()))
