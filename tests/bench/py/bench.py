@@ -37,6 +37,7 @@ TIMING_STEPS = 5000
 # (5: on this kind of shared machine 3 turns left the 2-core columns 20 to
 # 30% apart between sessions an hour apart).
 TIMING_REPEATS = 5
+SIZE_REPEATS = 3  # the same for the cost-against-size runs (shorter, so fewer turns)
 
 
 def add_timing(args, timing, tag, r):
@@ -291,26 +292,32 @@ def sizes(args, cli):
         pos = packings.stack(base, n)
         key = str(n)
         r = res.get(key, {"grains": n, "steps": steps})
-        if "liggghts" not in r or "sizes" in args.redo:
-            data = os.path.join(d, "packing_%d.data" % n)
+        do_l = "liggghts" not in r or "sizes" in args.redo
+        do_g = cli and ("granary" not in r or "sizes" in args.redo)
+        data = os.path.join(d, "packing_%d.data" % n)
+        sp = os.path.join(d, "size_%d.json" % n)
+        if do_l:
             packings.write_data(data, pos)
-            for ranks in (1, 2):
+        if do_g:
+            packings.write_scene(sp, pos, steps)
+        # the codes take turns, each configuration keeping its fastest run
+        for _ in range(SIZE_REPEATS if (do_l or do_g) else 0):
+            for ranks in (1, 2) if do_l else ():
                 lay = best if ranks == 2 else ["1", "1", "1"]
                 tag = "n%d_r%d" % (n, ranks)
                 x = liggghts.run("silo_size.in", ranks,
                                  {"out": d, "data": data, "nsteps": steps, "tag": tag,
                                   "px": lay[0], "py": lay[1], "pz": lay[2]}, d, tag)
                 x.update(liggghts.loop_times(os.path.join(d, "size_%s.log" % tag), n))
-                r.setdefault("liggghts", {})[str(ranks)] = x
+                add_timing(args, r.setdefault("liggghts", {}), str(ranks), x)
+            for threads in (1, 2) if do_g else ():
+                h5 = os.path.join(d, "size_%d_t%d.h5" % (n, threads))
+                x = granary.run(cli, sp, h5, d, "granary_n%d_t%d" % (n, threads), threads)
+                os.remove(h5)
+                add_timing(args, r.setdefault("granary", {}), str(threads), x)
+        if do_l:
             os.remove(data)
-        if cli and ("granary" not in r or "sizes" in args.redo):
-            sp = os.path.join(d, "size_%d.json" % n)
-            packings.write_scene(sp, pos, steps)
-            for threads in (1, 2):
-                r.setdefault("granary", {})[str(threads)] = granary.run(
-                    cli, sp, os.path.join(d, "size_%d_t%d.h5" % (n, threads)), d,
-                    "granary_n%d_t%d" % (n, threads), threads)
-                os.remove(os.path.join(d, "size_%d_t%d.h5" % (n, threads)))
+        if do_g:
             os.remove(sp)
             os.remove(sp + ".grains.h5")
         res[key] = r

@@ -262,7 +262,11 @@ def write(out, path):
     w.append("## Cost against size\n")
     w.append("Packings of N grains made of stacked copies of the settled scaled silo (same grains "
              "in both codes), discharging through the open orifice for the given steps. Peak RSS "
-             "from /usr/bin/time -v (for 2 LIGGGHTS ranks: the larger rank).\n")
+             "from /usr/bin/time -v (for 2 LIGGGHTS ranks: the larger rank).%s\n" % (
+                 " Each configuration ran %d times, the codes taking turns; the table keeps the "
+                 "fastest run." % max(len(x.get("repeats") or [1]) for r in S.values()
+                                      for code in ("liggghts", "granary")
+                                      for x in (r.get(code) or {}).values()) if S else ""))
     sl = [x.get("load_before") for r in S.values() for code in ("liggghts", "granary")
           for x in (r.get(code) or {}).values() if x.get("load_before") is not None]
     if sl:
