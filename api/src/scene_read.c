@@ -239,6 +239,25 @@ static int read_rows(SjCtx *c, const json_t *obj, const char *key, long n, int w
     return 0;
 }
 
+/* The common 'material' and 'diameter' of a grain list, each flagged when
+ * given; -1 when one is malformed (or the material required and absent). */
+static int list_common(SjCtx *c, const GrScene *s, const json_t *l, int need_material, int *mat,
+                       int *has_mat, double *d, int *has_d)
+{
+    *mat = -1;
+    *d = 0.0;
+    *has_mat = material_member(c, s, l, "material", need_material, mat);
+    *has_d = sj_number(c, l, "diameter", 0, SJ_POSITIVE, d);
+    return *has_mat < 0 || *has_d < 0 ? -1 : 0;
+}
+
+static int grains_nomem(SjCtx *c, long n)
+{
+    if (c->err)
+        gr_error_set(c->err, GR_ERR_NOMEM, c->path, "out of memory for %ld grains", n);
+    return -2;
+}
+
 /* grains.list.file: the grains of one frame of an H5MD particle file, all of
  * one material. */
 static int read_list_file(SjCtx *c, const json_t *l, GrScene *s)
@@ -274,21 +293,16 @@ static int read_list_file(SjCtx *c, const json_t *l, GrScene *s)
         snprintf(path, sizeof path, "%s", abs);
         free(abs);
     }
-    int mat = -1;
-    double d = 0.0;
-    int has_mat = material_member(c, s, l, "material", 1, &mat);
-    int has_d = sj_number(c, l, "diameter", 0, SJ_POSITIVE, &d);
-    if (has_mat < 0 || has_d < 0)
+    int mat, has_mat, has_d;
+    double d;
+    if (list_common(c, s, l, 1, &mat, &has_mat, &d, &has_d))
         return -1;
     GrGrainList *g = &s->grains;
     if (gr_grain_file_read(c, path, group, (long)frame, d, has_d, g))
         return -1;
     g->material = malloc((size_t)g->n * sizeof *g->material);
-    if (!g->material) {
-        if (c->err)
-            gr_error_set(c->err, GR_ERR_NOMEM, c->path, "out of memory for %ld grains", g->n);
-        return -2;
-    }
+    if (!g->material)
+        return grains_nomem(c, g->n);
     for (long i = 0; i < g->n; i++)
         g->material[i] = mat;
     return 0;
@@ -316,16 +330,11 @@ static int read_list(SjCtx *c, const json_t *l, GrScene *s)
     g->angular_velocity = calloc((size_t)n * 3, sizeof(double));
     g->diameter = calloc((size_t)n, sizeof(double));
     g->material = calloc((size_t)n, sizeof(int));
-    if (!g->position || !g->velocity || !g->angular_velocity || !g->diameter || !g->material) {
-        if (c->err)
-            gr_error_set(c->err, GR_ERR_NOMEM, c->path, "out of memory for %ld grains", n);
-        return -2;
-    }
-    int mat = -1;
-    double d = 0.0;
-    int has_mat = material_member(c, s, l, "material", 0, &mat);
-    int has_d = sj_number(c, l, "diameter", 0, SJ_POSITIVE, &d);
-    if (has_mat < 0 || has_d < 0)
+    if (!g->position || !g->velocity || !g->angular_velocity || !g->diameter || !g->material)
+        return grains_nomem(c, n);
+    int mat, has_mat, has_d;
+    double d;
+    if (list_common(c, s, l, 0, &mat, &has_mat, &d, &has_d))
         return -1;
     if (read_rows(c, l, "positions", n, 3, g->position))
         return -1;

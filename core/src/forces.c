@@ -342,8 +342,8 @@ static inline __attribute__((always_inline)) void run_block(GrSim *sim, int t, l
                                                             GrContactRef *restrict cont)
 {
     GrNeigh *nb = &sim->nb;
-    const int ns = nb->nslab, nt = nb->nown > 1 ? nb->nown : 1;
-    const int k0 = nt > 1 ? nb->own[t] : 0, k1 = nt > 1 ? nb->own[t + 1] : ns;
+    const int nt = gr_owners(nb);
+    const int k0 = nb->own[t], k1 = nb->own[t + 1]; /* a rebuild has cut them */
     /* cuts: t below the block, t + 1 above it (0 and nt: the column's ends) */
     const int edge_lo = (k0 & 1) && t > 0;            /* k0 odd: needs k0 - 1 */
     const int edge_hi = ((k1 - 1) & 1) && t < nt - 1; /* k1 - 1 odd: needs k1 */
@@ -404,7 +404,7 @@ static void run_block_variant(GrSim *sim, int t, long epoch, SlabStat *st,
 static void run_slabs(GrSim *sim, SlabStat *st)
 {
     GrNeigh *nb = &sim->nb;
-    const int nt = nb->nown > 1 ? nb->nown : 1;
+    const int nt = gr_owners(nb);
     if (nt == 1) {
         run_block_variant(sim, 0, 0, st, nb->cont[0]);
         return;

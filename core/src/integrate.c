@@ -37,11 +37,6 @@ static void owned_range(const GrSim *sim, int t, long *i0, long *i1)
     *i1 = t == nb->nown - 1 ? sim->s.n : nb->slab_start[nb->own[t + 1]];
 }
 
-static int owners(const GrSim *sim)
-{
-    return sim->nb.nown > 1 ? sim->nb.nown : 1;
-}
-
 typedef struct DriftAcc {
     double dmax;
     long exits, esc;
@@ -150,7 +145,7 @@ GrStatus gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, 
     const double h = 0.5 * sim->dt, dt = sim->dt;
     const double gz = sim->gravity[2];
     DriftAcc acc[GR_MAX_OWNERS];
-    const int nt = owners(sim);
+    const int nt = gr_owners(&sim->nb);
     const int pending = sim->kick_pending;
 #pragma omp parallel num_threads(nt) if (nt > 1)
     {
@@ -222,7 +217,7 @@ GrStatus gr_kick_flush(GrSim *sim, GrError *err)
 {
     if (!sim->kick_pending)
         return GR_OK;
-    const int nt = owners(sim);
+    const int nt = gr_owners(&sim->nb);
     int bad = 0;
 #pragma omp parallel num_threads(nt) if (nt > 1) reduction(| : bad)
     {

@@ -715,9 +715,8 @@ static void assign_owners(GrSim *sim)
 static GrStatus size_contact_buffers(GrSim *sim, GrError *err)
 {
     GrNeigh *nb = &sim->nb;
-    int nt = nb->nown > 1 ? nb->nown : 1;
-    for (int t = 0; t < nt; t++) {
-        int k0 = nb->nown > 1 ? nb->own[t] : 0, k1 = nb->nown > 1 ? nb->own[t + 1] : nb->nslab;
+    for (int t = 0; t < nb->nown; t++) { /* assign_owners has just cut them */
+        int k0 = nb->own[t], k1 = nb->own[t + 1];
         long need = 1;
         for (int k = k0; k < k1; k++) {
             long np = nb->start[nb->slab_start[k + 1]] - nb->start[nb->slab_start[k]];

@@ -109,7 +109,7 @@ static void find_mono(GrSim *sim, const GrScene *sc)
     }
 }
 
-GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, GrError *err)
+GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, uint64_t prefix, GrError *err)
 {
     if (gr_scene_check(scene, err) != GR_OK)
         return NULL;
@@ -125,7 +125,7 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, GrError *err)
     sim->scene = *scene;
     memset(&sim->scene.grains, 0, sizeof sim->scene.grains);
     sim->scene.grains.n = scene->grains.n;
-    sim->scene_prefix = gr_scene_hash_prefix(scene);
+    sim->scene_prefix = prefix;
     const GrScene *sc = scene;
     sim->threads = opt && opt->threads > 0 ? opt->threads : omp_get_max_threads();
     sim->nmat = sc->nmaterials;
@@ -168,7 +168,7 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, GrError *err)
  * grain arrays are no longer needed once this returns. */
 static GrSim *create_filled(const GrScene *scene, const GrRunOptions *opt, GrError *err)
 {
-    GrSim *sim = gr_sim_alloc(scene, opt, err);
+    GrSim *sim = gr_sim_alloc(scene, opt, gr_scene_hash_prefix(scene), err);
     if (!sim)
         return NULL;
     const GrGrainList *gl = &scene->grains;

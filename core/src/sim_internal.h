@@ -95,7 +95,7 @@ typedef struct GrNeigh {
     /* which thread does which slabs: thread t the contiguous block
      * own[t] .. own[t+1]-1, balanced by work at each rebuild. Only who does
      * the work depends on the thread count, never the order of any sum. */
-    int nown;
+    int nown; /* 0 until the first rebuild: use gr_owners */
     int32_t own[GR_MAX_OWNERS + 1];
     /* measured balance: each thread's busy seconds in the force pass and the
      * kicks since the last cut, against the modelled cost of its block, give
@@ -255,6 +255,13 @@ GrStatus gr_observer_said(int rc, GrError *err);
 /* fill.c */
 GrStatus gr_fill_step(GrSim *sim, int *inserted_any, GrError *err);
 int gr_fill_done(const GrSim *sim);
+/* The threads sharing the force pass and the kicks: the blocks of GrNeigh.own
+ * (1 before the first rebuild has cut them). */
+static inline int gr_owners(const GrNeigh *nb)
+{
+    return nb->nown > 1 ? nb->nown : 1;
+}
+
 uint64_t gr_scene_hash_prefix(const GrScene *scene);
 uint64_t gr_rng_next(uint64_t s[4]);
 double gr_rng_uniform(uint64_t s[4]);
@@ -270,7 +277,8 @@ GrStatus gr_step(GrSim *sim, GrError *err);
 double gr_wall_seconds(void);
 
 /* sim.c: a simulation with its store and constants but no grains yet */
-GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, GrError *err);
+/* prefix: gr_scene_hash_prefix(scene), which the caller may have needed already */
+GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, uint64_t prefix, GrError *err);
 
 /* stages.c */
 GrStatus gr_stages_run(GrSim *sim, const GrObserver *obs, long max_steps, GrError *err);

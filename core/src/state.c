@@ -407,8 +407,8 @@ GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrSta
                      scene->nstages);
         return NULL;
     }
-    uint64_t h =
-        scene_hash(scene, gr_scene_hash_prefix(scene), stage, begun, (int)I[I_PISTON_ACTIVE]);
+    const uint64_t prefix = gr_scene_hash_prefix(scene);
+    uint64_t h = scene_hash(scene, prefix, stage, begun, (int)I[I_PISTON_ACTIVE]);
     if (h != st->scene_hash) {
         gr_error_set(err, GR_ERR_MISMATCH, NULL,
                      "the saved state does not belong to this scene: materials, grains, walls, "
@@ -416,7 +416,7 @@ GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrSta
                      stage);
         return NULL;
     }
-    GrSim *sim = gr_sim_alloc(scene, opt, err);
+    GrSim *sim = gr_sim_alloc(scene, opt, prefix, err);
     if (!sim)
         return NULL;
     if (st->n > sim->s.cap) {

@@ -16,6 +16,7 @@ The full scene's file is then the sum over its snapshots of that line, with
 the column's top falling from the full fill height at the rate Q, plus the
 series of the whole run. Its upper bound without any compression is given
 beside it (every bin of every snapshot stored raw)."""
+import copy
 import json
 import math
 import os
@@ -78,7 +79,7 @@ def run(args, cli, root):
     paper_path = os.path.join(root, "api", "scenes", "silo-paper.json")
     with open(paper_path) as fp:
         paper = json.load(fp)
-    small = json.loads(json.dumps(paper))
+    small = copy.deepcopy(paper)
     small["name"] = "silo-paper-short-column"
     small["silo"]["fill_height"] = RUN_FILL_HEIGHT
     sp = os.path.join(d, "short.json")
@@ -118,9 +119,9 @@ def predict(res):
     n = fill["count"]
     radius = next(w["radius"] for w in paper["walls"] if w["type"] == "cylinder")
     nr = math.ceil(radius / bin_size - 1e-9)
-    # the packing's height: the short run's solid fraction over the full count
-    phi_h = m["grains"] / (m["nz"] - 2)  # grains per bin row of the short run
-    height_rows = n / phi_h
+    # the packing's height in bin rows, at the short run's grains per row
+    grains_per_row = m["grains"] / (m["nz"] - 2)
+    height_rows = n / grains_per_row
     nz = math.ceil(height_rows) + 2
     q = m["steady_rate"]
     t_dis = n / q
