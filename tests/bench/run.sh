@@ -5,14 +5,14 @@
 #
 #   tests/bench/run.sh [PART...] [--out DIR] [--redo STEP...] [--max-size N]
 #
-# PART: liggghts granary contacts sizes resultsize dtstudy savings profile report, or all
-# (the default).
+# PART: liggghts granary contacts sizes work resultsize dtstudy savings profile
+# memory report, or all (the default).
 # Finished parts are kept in DIR/results/*.json (default build-bench/bench)
 # and not run again; `report` alone rebuilds RESULTS.md from them.
 # Needs: liggghts and openmpi-bin (Debian liggghts), python3-numpy,
 # python3-h5py, python3-matplotlib, time, linux-perf (the profile part; skipped
-# without it); the granary CLI from a build tree
-# (build-bench/ or build/) or $GRANARY.
+# without it), valgrind (the work part; skipped without it); the granary CLI
+# from a build tree (build-bench/ or build/) or $GRANARY.
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
 # Debian's python3 has the numpy/h5py/matplotlib packages; a python3 earlier on

@@ -330,11 +330,13 @@ def sizes(args, cli):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("parts", nargs="*", default=["all"],
-                    help="liggghts granary contacts sizes resultsize dtstudy savings profile report all "
+                    help="liggghts granary contacts sizes work resultsize dtstudy savings profile "
+                         "memory report all "
                          "(default all)")
     ap.add_argument("--out", default=os.path.join(ROOT, "build-bench", "bench"))
     ap.add_argument("--redo", nargs="*", default=[],
-                    help="re-measure: prepare timing full sizes resultsize savings profile (the named steps)")
+                    help="re-measure: prepare timing full sizes work resultsize savings profile "
+                         "memory (the named steps)")
     ap.add_argument("--max-size", type=int, default=300000, help="largest packing of the size runs")
     ap.add_argument("--dt-grains", type=int, default=N_GRAINS,
                     help="grains of the time-step study's silo (each of its 8 runs is a whole "
@@ -344,8 +346,8 @@ def main():
     args = ap.parse_args()
     parts = set(args.parts)
     if "all" in parts:
-        parts = {"liggghts", "granary", "contacts", "sizes", "resultsize", "dtstudy", "savings",
-                 "profile", "report"}
+        parts = {"liggghts", "granary", "contacts", "sizes", "work", "resultsize", "dtstudy",
+                 "savings", "profile", "memory", "report"}
     cli = granary.find_cli(ROOT)
     if not cli:
         print("granary CLI not found (build it, or set GRANARY=path): Granary columns stay empty")
@@ -361,6 +363,9 @@ def main():
         contact_cases(args, cli)
     if "sizes" in parts:
         sizes(args, cli)
+    if "work" in parts and cli:
+        import workcount
+        workcount.run(args, cli)
     if "resultsize" in parts and cli:
         import resultsize
         resultsize.run(args, cli, ROOT)
@@ -379,6 +384,9 @@ def main():
         if "profile" in parts:
             import perfprofile
             perfprofile.run(args, cli, timing_scene)
+    if "memory" in parts:
+        import memprobe
+        memprobe.run(args)
     if "report" in parts:
         import report
         report.write(args.out, os.path.join(BENCH, "RESULTS.md"))
