@@ -245,6 +245,12 @@ int main(void)
     CHECK(l1.ok && l2.ok, "a lattice run failed");
     CHECK(l1.hash == l2.hash, "lattice: 1 thread %016llx != 2 threads %016llx",
           (unsigned long long)l1.hash, (unsigned long long)l2.hash);
+    /* three blocks: the middle one hands over at a cut on both sides, and
+     * where the cuts fall (from the threads' measured speeds) must not change
+     * a bit */
+    Outcome l3 = run_json(lattice_json(), "lattice", 3, NULL);
+    CHECK(l3.ok && l3.hash == l1.hash, "lattice: 1 thread %016llx != 3 threads %016llx",
+          (unsigned long long)l1.hash, (unsigned long long)l3.hash);
     CHECK(lsaver.saved, "no sync point reached in the lattice run");
     if (lsaver.saved)
         check_restore(lattice_json(), &lsaver, 2, &l1);

@@ -628,7 +628,11 @@ def profile_section(w, P, G, L):
                  "and scatter %sx, the kicks and drift %sx), while the contact law, arithmetic "
                  "on data in cache, takes %sx: each thread's share of the records and the list "
                  "(about 2.2 MB at 7,000 grains) is larger than its core's 1 MB L2, so every "
-                 "step fetches it again from the shared cache.\n"
+                 "step fetches it again from the shared cache. Recording each pass's busy time per "
+                 "thread shows what the waiting is: not a cut in the wrong place (keeping the cuts "
+                 "even between rebuilds evened the totals and left the waiting as it was) but each "
+                 "pass's own noise on this shared machine, a few percent of a pass either way, and "
+                 "now and then a millisecond when a core is taken away (tests/bench/CHANGES.md).\n"
                  % (f(extra, "%.2f"), f(omp, "%.2f"), f(slower, "%.2f"),
                     f(fp, "%.2f"), f(kk, "%.2f"), f(law, "%.2f")))
 
