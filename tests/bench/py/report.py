@@ -606,14 +606,15 @@ def profile_section(w, P, G, L):
             if max(a, b) < 0.05:
                 continue
             w.append("| `%s` | %s | %s | %s | %s |" % (k, f(a, "%.2f"), f(b, "%.2f"),
-                                                       f(ratio(b, a) if a > 0 else None, "%.2f"),
+                                                       f(ratio(b, a) if a >= 0.05 else None, "%.2f"),
                                                        perfprofile.describe(k)))
         w.append("| all | %s | %s | %s | |" % (f(sum(t1.values()), "%.2f"), f(sum(t2.values()), "%.2f"),
                                              f(ratio(sum(t2.values()), sum(t1.values())), "%.2f")))
         w.append("")
         law = ratio(t2.get("chunk_rot_mono"), t1.get("chunk_rot_mono"))
         fp = ratio(t2.get("run_block_variant"), t1.get("run_block_variant"))
-        kk = ratio(t2.get("gr_integrate_first"), t1.get("gr_integrate_first"))
+        kick = "kick_drift" if "kick_drift" in t1 else "gr_integrate_first"
+        kk = ratio(t2.get(kick), t1.get(kick))
         omp = t2.get("OpenMP runtime (threads waiting at joins)", 0.0)
         extra = sum(t2.values()) - sum(t1.values())
         slower = sum(max(0.0, t2.get(k, 0.0) - t1.get(k, 0.0)) for k in names
