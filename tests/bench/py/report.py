@@ -5,6 +5,8 @@ import os
 import platform
 import subprocess
 
+import numpy as np
+
 DT = 5e-6
 
 
@@ -166,6 +168,19 @@ def write(out, path):
                      "%s %s" % (n, ", ".join(f(x) for x in v)) for n, v in reps)))
     if g1 and g2:
         w.append("Granary 2 threads / 1 thread: %s.\n" % f(ratio(ps(g2), ps(g1)), "%.2f"))
+    turns = per_turn_ratios(lt, g1, g2)
+    if turns:
+        w.append("The same ratios turn by turn (each turn runs every configuration within about "
+                 "a minute, LIGGGHTS' 2 ranks as the fastest of its layouts in that turn), which "
+                 "the neighbours' load shifts less than the fastest runs, which may come from "
+                 "different minutes: %s.\n" % "; ".join(
+                     "%s %s (median %s)" % (name, ", ".join(f(x, "%.2f") for x in v),
+                                           f(float(np.median(v)), "%.2f"))
+                     for name, v in turns))
+        if max(turns[2][1]) > 2.0:
+            w.append("A 2-thread run more than twice as fast as the 1-thread run of its turn is not "
+                     "the code: that 1-thread run was slowed by the neighbours. Here the noise "
+                     "between runs a minute apart is larger than the effects measured.\n")
     w.append("| LIGGGHTS layout | ranks | steps | loop s | particle-steps/s | CPU s | load before / after |")
     w.append("|---|---|---|---|---|---|---|")
     for tag, r in sorted(lt.items()):
@@ -364,6 +379,21 @@ def sizes_fit(w, S):
     w.append("Granary's peak RSS, fitted over these sizes (1 thread) as a base plus a cost per "
              "grain: **%.0f bytes per grain** above a base of %.0f MB; the paper's 3e5 grains "
              "would then peak at %.0f MB.\n" % (slope, base / 1e6, (base + 3e5 * slope) / 1e6))
+
+
+def per_turn_ratios(lt, g1, g2):
+    """Granary/LIGGGHTS on 1 and 2 cores and Granary's 2/1 threads, per
+    timing turn (the runs' repeats are in turn order)."""
+    l1 = (lt.get("t1_111") or {}).get("repeats")
+    l2s = [v.get("repeats") for v in lt.values() if v.get("ranks") == 2 and v.get("repeats")]
+    r1, r2 = (g1 or {}).get("repeats"), (g2 or {}).get("repeats")
+    if not (l1 and l2s and r1 and r2):
+        return []
+    n = min([len(l1), len(r1), len(r2)] + [len(x) for x in l2s])
+    l2 = [max(x[i] for x in l2s) for i in range(n)]
+    return [("Granary/LIGGGHTS 1 core", [r1[i] / l1[i] for i in range(n)]),
+            ("Granary/LIGGGHTS 2 cores", [r2[i] / l2[i] for i in range(n)]),
+            ("Granary 2 threads / 1 thread", [r2[i] / r1[i] for i in range(n)])]
 
 
 def work_section(w, W, S):
