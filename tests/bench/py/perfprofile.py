@@ -110,7 +110,6 @@ WHAT = {
     "__memmove_avx512_unaligned_erms": "copies: the sort's gathers, the pair list into place",
     "chunk_rot_mono": "the contact law on 8 lanes (Hertz + tangential history + Coulomb)",
     "gr_integrate_first": "fused half kicks and drift",
-    "kick_drift": "fused half kicks and drift",
     "gr_kick_flush": "second half kick before an output",
     "build_pairs": "neighbour rebuild: pair scan",
     "gr_neigh_rebuild": "neighbour rebuild: sort, cells, carried histories",

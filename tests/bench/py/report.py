@@ -643,8 +643,7 @@ def profile_section(w, P, G, L):
         w.append("")
         law = ratio(t2.get("chunk_rot_mono"), t1.get("chunk_rot_mono"))
         fp = ratio(t2.get("run_block_variant"), t1.get("run_block_variant"))
-        kick = "kick_drift" if "kick_drift" in t1 else "gr_integrate_first"
-        kk = ratio(t2.get(kick), t1.get(kick))
+        kk = ratio(t2.get("gr_integrate_first"), t1.get("gr_integrate_first"))
         omp = t2.get("OpenMP runtime (threads waiting at joins)", 0.0)
         extra = sum(t2.values()) - sum(t1.values())
         slower = sum(max(0.0, t2.get(k, 0.0) - t1.get(k, 0.0)) for k in names
