@@ -46,13 +46,15 @@ def write_grains(path, pos, velocities=None):
             g["velocity"] = np.asarray(velocities, float)
 
 
-def write_scene(path, pos, nsteps, dt=5e-6, velocities=None):
+def write_scene(path, pos, nsteps, dt=5e-6, velocities=None, grains=None):
     """Granary twin: the silo's material, cylinder and open base, the grains
     (at rest unless velocities are given) in an H5MD file beside the scene
     (PATH.grains.h5: no JSON tree of a million numbers to parse), one `run`
-    stage of nsteps dt, no snapshots."""
-    grains = path + ".grains.h5"
-    write_grains(grains, pos, velocities)
+    stage of nsteps dt, no snapshots. grains: an H5MD file of these grains
+    already written beside it (write_grains), referenced instead."""
+    if grains is None:
+        grains = path + ".grains.h5"
+        write_grains(grains, pos, velocities)
     zhi = float(np.max(pos[:, 2])) + 10 * D
     scene = {
         "name": "size-%d" % len(pos),

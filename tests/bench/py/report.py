@@ -171,9 +171,9 @@ def write(out, path):
     turns = per_turn_ratios(lt, g1, g2)
     if turns:
         w.append("The same ratios turn by turn (each turn runs every configuration within about "
-                 "a minute, LIGGGHTS' 2 ranks as the fastest of its layouts in that turn), which "
-                 "the neighbours' load shifts less than the fastest runs, which may come from "
-                 "different minutes: %s.\n" % "; ".join(
+                 "a minute, LIGGGHTS' 2 ranks as the fastest of its layouts in that turn); the "
+                 "fastest runs above may come from different minutes, which the neighbours' load "
+                 "shifts more: %s.\n" % "; ".join(
                      "%s %s (median %s)" % (name, ", ".join(f(x, "%.2f") for x in v),
                                            f(float(np.median(v)), "%.2f"))
                      for name, v in turns))
@@ -365,14 +365,18 @@ def write(out, path):
         fh.write("\n".join(w) + "\n")
 
 
+def granary_1(S, n):
+    """Granary's 1-thread run of size n in the cost-against-size results."""
+    return (((S.get(n) or {}).get("granary") or {}).get("1")) or {}
+
+
 def sizes_fit(w, S):
     """Granary's peak RSS as a fixed base plus a cost per grain: the
     least-squares line through every size, 1 thread."""
-    pts = [(int(n), (r.get("granary", {}).get("1") or {}).get("peak_rss_kb")) for n, r in S.items()]
+    pts = [(int(n), granary_1(S, n).get("peak_rss_kb")) for n in S]
     pts = sorted((n, kb) for n, kb in pts if kb)
     if len(pts) < 2:
         return
-    import numpy as np
     n = np.array([p[0] for p in pts], float)
     kb = np.array([p[1] for p in pts], float)
     slope, base = np.polyfit(n, kb * 1024.0, 1)
@@ -407,7 +411,8 @@ def work_section(w, W, S):
     w.append("The same packings under Valgrind's cachegrind (`tests/bench/run.sh work`; "
              "`tests/bench/py/workcount.py`), each run for %d and for %d steps on 1 thread; the "
              "difference is the cost of %d steps alone, divided by the particle-steps. The counts "
-             "are exact and repeat from run to run. The simulated caches: a %s L1 data cache and "
+             "repeat from run to run within 0.1%% (what varies is the wall clock's part: "
+             "progress reports, timers), whatever the machine's neighbours do. The simulated caches: a %s L1 data cache and "
              "a last level of %s (where the memory probe's rate falls; a miss there is a line "
              "fetched from memory, 64 bytes). The last column is the force pass's measured time "
              "per particle-step from the table above (1 thread).\n" % (
@@ -417,8 +422,7 @@ def work_section(w, W, S):
     w.append("|---|---|---|---|---|---|---|")
     for n in sorted(sizes, key=int):
         c = sizes[n]
-        g = ((S.get(n) or {}).get("granary") or {}).get("1") or {}
-        fp = (g.get("parts_s") or {}).get("forces")
+        fp = (granary_1(S, n).get("parts_s") or {}).get("forces")
         ns = 1e9 * fp / (int(n) * S[n]["steps"]) if fp and S.get(n) else None
         w.append("| %s | %s | %s | %s | %s (%s / %s) | %s | %s |" % (
             n, f(c.get("instructions"), "%.0f"), f(c.get("data_refs"), "%.0f"),
@@ -431,7 +435,7 @@ def work_section(w, W, S):
     a, b = sizes[ks[0]], sizes[ks[-1]]
 
     def mb(n):
-        return (((S.get(n) or {}).get("granary") or {}).get("1") or {}).get("engine_mb")
+        return granary_1(S, n).get("engine_mb")
     w.append("From %s to %s grains the instructions per particle-step change by %s and the data "
              "references by %s: the engine does the same work per particle-step at every size "
              "(no part of it grows with N). What grows is where the data comes from. At %s "
@@ -689,9 +693,9 @@ def memory_section(w, M, S):
     cliff = next((b for b in sorted(by) if small and by[b].get(1, 1e9) < 0.7 * max(small)), None)
     ws = []
     for n in sorted(S, key=int):
-        g = ((S[n].get("granary") or {}).get("1") or {})
-        if g.get("engine_mb"):
-            ws.append("%s grains %s MB" % (n, f(g["engine_mb"], "%.3g")))
+        mb = granary_1(S, n).get("engine_mb")
+        if mb:
+            ws.append("%s grains %s MB" % (n, f(mb, "%.3g")))
     if ws and cliff:
         w.append("The engine's working set in the cost-against-size runs (its own count): %s. One "
                  "thread's rate falls once its buffer reaches %s MB, where it no longer fits the "

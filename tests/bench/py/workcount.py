@@ -6,7 +6,8 @@ loading and the first neighbour build. Instructions and data references per
 particle-step show whether the algorithm's work stays flat as N grows;
 cachegrind's simulated caches (a core's L1 data cache and a last level the size
 of this machine's shared cache, from the memory probe) count what has to come
-from memory. The counts are exact and the same on every run: no noise from the
+from memory. The counts repeat within 0.1% from run to run (only the wall
+clock's part varies: progress reports, timers), with no noise from the
 machine's neighbours. One thread (cachegrind runs threads one at a time)."""
 import os
 import re
@@ -53,10 +54,12 @@ def run(args, cli):
         if n > args.max_size:
             continue
         pos = packings.stack(base, n)
+        grains = os.path.join(d, "work_%d.grains.h5" % n)  # one grain file for both runs
+        packings.write_grains(grains, pos)
         runs = []
         for steps in STEPS:
             scene = os.path.join(d, "work_%d_%d.json" % (n, steps))
-            packings.write_scene(scene, pos, steps)
+            packings.write_scene(scene, pos, steps, grains=grains)
             log = os.path.join(d, "work_%d_%d.log" % (n, steps))
             with open(log, "w") as so:
                 subprocess.check_call([vg, "--tool=cachegrind", "--cache-sim=yes", "--D1=" + D1,
@@ -64,9 +67,10 @@ def run(args, cli):
                                        scene, "-o", os.path.join(d, "w.h5"), "--threads", "1",
                                        "--quiet"], stdout=so, stderr=subprocess.STDOUT)
             runs.append(_counts(log))
-            for f in (scene, scene + ".grains.h5", os.path.join(d, "w.h5")):
+            for f in (scene, os.path.join(d, "w.h5")):
                 if os.path.exists(f):
                     os.remove(f)
+        os.remove(grains)
         psteps = float(n * (STEPS[1] - STEPS[0]))
         res["sizes"][str(n)] = {k: (runs[1][k] - runs[0][k]) / psteps for k in runs[0] if k in runs[1]}
         save(args.out, "work", res)
