@@ -24,6 +24,7 @@
  * child per overweight, restored from it. */
 #include <limits.h>
 #include <math.h>
+#include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -450,7 +451,14 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
             return;
         }
     }
-    GrRunOptions opt = {.threads = app->cfg.threads};
+    /* Threads pinned one to a CPU, each concurrent job on CPUs of its own,
+     * when all the jobs' threads fit the machine (GrRunOptions); beyond that
+     * the scheduler shares the CPUs. */
+    const int nt = app->cfg.threads > 0 ? app->cfg.threads : omp_get_max_threads();
+    const int slot_index = (int)(slot - app->slots);
+    GrRunOptions opt = {.threads = app->cfg.threads,
+                        .pin_threads = (long)app->cfg.jobs * nt <= sysconf(_SC_NPROCESSORS_ONLN),
+                        .first_cpu = slot_index * nt};
     int resumed = 0;
     r->sim = make_sim(r, &scene, &opt, &resumed, &err);
     if (!r->sim) {

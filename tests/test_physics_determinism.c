@@ -3,8 +3,12 @@
  * saved at a sync point and restored continues bit for bit like the
  * uninterrupted run. A different seed must give a different state, or the hash
  * proves nothing. */
+#define _GNU_SOURCE
 #include "check.h"
 #include "physics_util.h"
+
+#include <omp.h>
+#include <sched.h>
 
 static char *scene_json(int seed)
 {
@@ -170,20 +174,27 @@ static void check_restore(char *json, Saver *saver, int threads, const Outcome *
     gr_state_free(&saver->state);
 }
 
+/* The lattice scene parsed; 0 (and a failed check) when it is rejected. */
+static int parse_lattice(GrScene *scene)
+{
+    char *json = lattice_json();
+    GrError err;
+    GrStatus st = pu_parse(json, scene, &err);
+    free(json);
+    CHECK(st == GR_OK, "lattice rejected: %s", err.message);
+    return st == GR_OK;
+}
+
 /* The engine keeps no copy of the listed grains: gr_sim_create_freeing frees
  * the caller's arrays before the first neighbour build, and the run, its
  * state hash and a state saved from it must be those of gr_sim_create. */
 static void check_freeing(const Outcome *ref)
 {
-    char *json = lattice_json();
     GrScene scene;
     GrError err;
-    GrStatus st = pu_parse(json, &scene, &err);
-    free(json);
-    if (st != GR_OK) {
-        CHECK(0, "lattice rejected");
+    GrStatus st;
+    if (!parse_lattice(&scene))
         return;
-    }
     long n = scene.grains.n;
     GrSim *sim = gr_sim_create_freeing(&scene, &(GrRunOptions){.threads = 2}, &err);
     CHECK(sim != NULL, "gr_sim_create_freeing failed: %s", err.message);
@@ -210,6 +221,53 @@ static void check_freeing(const Outcome *ref)
     CHECK(saver.saved, "no sync point reached");
     if (saver.saved)
         check_restore(lattice_json(), &saver, 1, ref);
+}
+
+/* The CPUs the calling thread may run on, as seen from inside a run. */
+static int on_sync_count_cpus(void *user, GrSim *sim, GrError *err)
+{
+    (void)sim, (void)err;
+    cpu_set_t set;
+    int *fewest = user;
+    if (sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) < *fewest)
+        *fewest = CPU_COUNT(&set);
+    return 0;
+}
+
+/* Threads pinned one to a CPU (GrRunOptions.pin_threads) give the bits of an
+ * unpinned run, run pinned while the engine runs, and give the caller its CPU
+ * set back. */
+static void check_pinned(const Outcome *ref)
+{
+    GrScene scene;
+    GrError err;
+    GrStatus st;
+    if (!parse_lattice(&scene))
+        return;
+    cpu_set_t before, after;
+    CHECK(sched_getaffinity(0, sizeof before, &before) == 0, "sched_getaffinity failed");
+    GrSim *sim =
+        gr_sim_create_freeing(&scene, &(GrRunOptions){.threads = 2, .pin_threads = 1}, &err);
+    CHECK(sim != NULL, "gr_sim_create_freeing failed: %s", err.message);
+    if (!sim)
+        return;
+    int fewest = CPU_SETSIZE;
+    GrObserver obs = {.user = &fewest, .on_sync = on_sync_count_cpus};
+    st = gr_sim_run(sim, &obs, &err);
+    CHECK(st == GR_OK, "run failed: %s", err.message);
+    uint64_t h = gr_sim_state_hash(sim);
+    printf("  lattice, 2 threads pinned: hash %016llx, the caller on %d CPU(s) during the run\n",
+           (unsigned long long)h, fewest);
+    CHECK(h == ref->hash, "pinning changed the run: %016llx != %016llx", (unsigned long long)h,
+          (unsigned long long)ref->hash);
+    if (CPU_COUNT(&before) >= 2 && omp_get_proc_bind() == omp_proc_bind_false)
+        CHECK(fewest == 1, "the caller's thread ran on %d CPUs during a pinned run", fewest);
+    else
+        printf("  (fewer than 2 CPUs, or OMP_PROC_BIND set: the engine does not pin)\n");
+    CHECK(sched_getaffinity(0, sizeof after, &after) == 0 && CPU_EQUAL(&before, &after),
+          "the caller's CPU set was not given back after the run");
+    gr_sim_free(sim);
+    gr_scene_free(&scene);
 }
 
 int main(void)
@@ -254,7 +312,9 @@ int main(void)
     CHECK(lsaver.saved, "no sync point reached in the lattice run");
     if (lsaver.saved)
         check_restore(lattice_json(), &lsaver, 2, &l1);
-    if (l1.ok)
+    if (l1.ok) {
         check_freeing(&l1);
+        check_pinned(&l1);
+    }
     return check_exit();
 }

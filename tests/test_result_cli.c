@@ -111,6 +111,15 @@ int main(void)
     CHECK_REL(value_of(out, "steady flow rate Q"), q, 1e-12,
               "steady rate from the saved packing = the uninterrupted run's");
 
+    /* two threads, pinned (the default) and not: the same physics to the bit,
+     * so the same steady rate */
+    rc = granary_run("run tiny.json -o pinned.h5 --threads 2 --quiet", out, sizeof out);
+    CHECK(rc == 0, "run on 2 pinned threads exits %d: %s", rc, out);
+    CHECK_REL(value_of(out, "steady flow rate Q"), q, 0.0, "2 pinned threads = 1 thread");
+    rc = granary_run("run tiny.json -o free.h5 --threads 2 --no-pin --quiet", out, sizeof out);
+    CHECK(rc == 0, "run with --no-pin exits %d: %s", rc, out);
+    CHECK_REL(value_of(out, "steady flow rate Q"), q, 0.0, "2 unpinned threads = 1 thread");
+
     CHECK(granary_run("info missing.h5", out, sizeof out) == 1, "info on a missing file exits 1");
 
     char cmd[160];

@@ -18,7 +18,7 @@
 
 typedef struct RunArgs {
     const char *scene_file, *output, *save_packing, *save_at, *packing;
-    int threads, quiet;
+    int threads, quiet, no_pin;
 } RunArgs;
 
 typedef struct RunCtx {
@@ -52,7 +52,7 @@ static double now_s(void)
 
 static int usage(void)
 {
-    fprintf(stderr, "usage: granary run SCENE.json -o RESULT.h5 [--threads N] "
+    fprintf(stderr, "usage: granary run SCENE.json -o RESULT.h5 [--threads N] [--no-pin] "
                     "[--save-packing FILE [--save-at STAGE]] [--packing FILE] [--quiet]\n");
     return CLI_USAGE;
 }
@@ -81,6 +81,8 @@ static int parse_args(int argc, char **argv, RunArgs *a)
             a->packing = argv[++i];
         else if (strcmp(o, "--quiet") == 0 || strcmp(o, "-q") == 0)
             a->quiet = 1;
+        else if (strcmp(o, "--no-pin") == 0)
+            a->no_pin = 1;
         else if (o[0] == '-' || a->scene_file) {
             fprintf(stderr, "granary run: unexpected argument '%s'\n", o);
             return 0;
@@ -239,7 +241,8 @@ static void print_summary(RunCtx *c, const char *path, double wall, const GrSim 
  * packing is never held twice. */
 static GrSim *make_sim(const RunArgs *a, GrScene *scene, GrError *err)
 {
-    GrRunOptions opt = {a->threads};
+    /* threads pinned one to a CPU unless asked not to (GrRunOptions) */
+    GrRunOptions opt = {.threads = a->threads, .pin_threads = !a->no_pin};
     if (!a->packing)
         return gr_sim_create_freeing(scene, &opt, err);
     GrState state;

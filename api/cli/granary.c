@@ -13,7 +13,7 @@ static int cli_version(int argc, char **argv);
 
 static const CliCommand commands[] = {
     {"run",
-     "SCENE.json -o RESULT.h5 [--threads N] [--save-packing FILE [--save-at STAGE]] "
+     "SCENE.json -o RESULT.h5 [--threads N] [--no-pin] [--save-packing FILE [--save-at STAGE]] "
      "[--packing FILE] [--quiet]",
      "run a scene and write its result file", cli_run},
     {"validate", "SCENE.json", "check a scene: prints ok or the first error", cli_validate},

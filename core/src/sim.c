@@ -128,6 +128,8 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, uint64_t pref
     sim->scene_prefix = prefix;
     const GrScene *sc = scene;
     sim->threads = opt && opt->threads > 0 ? opt->threads : omp_get_max_threads();
+    sim->pin_threads = opt && opt->pin_threads;
+    sim->first_cpu = opt ? opt->first_cpu : 0;
     sim->nmat = sc->nmaterials;
     sim->rotation = 0;
     for (int a = 0; a < sc->nmaterials; a++)

@@ -179,7 +179,8 @@ struct GrSim {
     GrScene scene;         /* the caller's, without the explicit grain arrays (n kept) */
     uint64_t scene_prefix; /* state hash of the parts fixed for the run, grains included */
     int threads;
-    int rotation; /* any pair with friction */
+    int pin_threads, first_cpu; /* GrRunOptions: threads.c */
+    int rotation;               /* any pair with friction */
     int nmat;
     GrPairCoef coef[GR_MAX_MATERIALS][GR_MAX_MATERIALS];
     double gravity[3];
@@ -282,6 +283,12 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, uint64_t pref
 
 /* stages.c */
 GrStatus gr_stages_run(GrSim *sim, const GrObserver *obs, long max_steps, GrError *err);
+
+/* threads.c: the team pinned one thread to a CPU for one call into the stage
+ * loop (NULL when not asked for, or not possible), and unpinned after it. */
+typedef struct GrPinned GrPinned;
+GrPinned *gr_threads_pin(const GrSim *sim);
+void gr_threads_unpin(GrPinned *p);
 
 const char *gr_stage_label(const GrSim *sim);
 

@@ -365,10 +365,12 @@ static GrStatus run_stages(GrSim *sim, const GrObserver *obs, long limit, GrErro
 /* The run, and its state left whole: no kick pending for the caller. */
 GrStatus gr_stages_run(GrSim *sim, const GrObserver *obs, long limit, GrError *err)
 {
+    GrPinned *pinned = gr_threads_pin(sim);
     GrStatus s = run_stages(sim, obs, limit, err);
-    if (s != GR_OK)
-        return s;
-    return gr_kick_flush(sim, err);
+    if (s == GR_OK)
+        s = gr_kick_flush(sim, err);
+    gr_threads_unpin(pinned);
+    return s;
 }
 
 static GrStatus run_stages(GrSim *sim, const GrObserver *obs, long limit, GrError *err)

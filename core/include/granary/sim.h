@@ -21,6 +21,14 @@ typedef struct GrSim GrSim;
 
 typedef struct GrRunOptions {
     int threads; /* OpenMP threads for this simulation; 0 = the OpenMP default */
+    /* Pin the threads one to a CPU while the engine runs: thread k on the
+     * (first_cpu + k)-th CPU this process may use (mod their number), the
+     * caller's thread and the team's getting their CPU sets back after each
+     * gr_sim_run or gr_sim_advance. Off unless asked: a library does not move
+     * its caller's threads. Ignored with one thread, with more threads than
+     * CPUs, and when OpenMP binds threads itself (OMP_PROC_BIND). */
+    int pin_threads;
+    int first_cpu;
 } GrRunOptions;
 
 /* ---- what the observer receives ---------------------------------------- */
