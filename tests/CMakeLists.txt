@@ -22,6 +22,8 @@ foreach(name test_physics_normal_impact test_physics_oblique_impact test_physics
   endif()
 endforeach()
 
+add_subdirectory(bench)
+
 # Browser tests of the dashboard (need granaryd, node and Debian's chromium).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/web/CMakeLists.txt)
   add_subdirectory(web)

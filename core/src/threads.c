@@ -7,9 +7,9 @@
  * cache behind and carries the other core's speed into its measurement; on a
  * virtual machine whose cores run at different speeds for minutes, the cut is
  * then wrong in both directions by turns. Measured with both in one process
- * (tests/bench/RESULTS.md, "Two threads against one"): pinned threads give
- * about one percent more of what the two cores give alone, and fewer rounds
- * far below it.
+ * (tests/bench/RESULTS.md, "Two threads against one"), pinned threads gave
+ * 1% more of what the two cores give alone while the cores ran alike, and 4
+ * to 8% more while one ran 20 to 30% slower than the other.
  *
  * Only for the length of a call into the stage loop: the caller's thread gets
  * its own CPU set back, and so do the OpenMP team's, so a program that runs

@@ -6,7 +6,7 @@
 #   tests/bench/run.sh [PART...] [--out DIR] [--redo STEP...] [--max-size N]
 #
 # PART: liggghts granary contacts sizes work resultsize dtstudy savings profile
-# memory report, or all (the default).
+# memory interleave report, or all (the default).
 # Finished parts are kept in DIR/results/*.json (default build-bench/bench)
 # and not run again; `report` alone rebuilds RESULTS.md from them.
 # Needs: liggghts and openmpi-bin (Debian liggghts), python3-numpy,

@@ -331,12 +331,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("parts", nargs="*", default=["all"],
                     help="liggghts granary contacts sizes work resultsize dtstudy savings profile "
-                         "memory report all "
+                         "memory interleave report all "
                          "(default all)")
     ap.add_argument("--out", default=os.path.join(ROOT, "build-bench", "bench"))
     ap.add_argument("--redo", nargs="*", default=[],
                     help="re-measure: prepare timing full sizes work resultsize savings profile "
-                         "memory (the named steps)")
+                         "memory interleave (the named steps)")
     ap.add_argument("--max-size", type=int, default=300000, help="largest packing of the size runs")
     ap.add_argument("--dt-grains", type=int, default=N_GRAINS,
                     help="grains of the time-step study's silo (each of its 8 runs is a whole "
@@ -347,7 +347,7 @@ def main():
     parts = set(args.parts)
     if "all" in parts:
         parts = {"liggghts", "granary", "contacts", "sizes", "work", "resultsize", "dtstudy",
-                 "savings", "profile", "memory", "report"}
+                 "savings", "profile", "memory", "interleave", "report"}
     cli = granary.find_cli(ROOT)
     if not cli:
         print("granary CLI not found (build it, or set GRANARY=path): Granary columns stay empty")
@@ -372,7 +372,7 @@ def main():
     if "dtstudy" in parts and cli:
         import dtstudy
         dtstudy.run(args, cli, args.dt_grains)
-    if ("savings" in parts or "profile" in parts) and cli:
+    if ("savings" in parts or "profile" in parts or "interleave" in parts) and cli:
         timing_scene = os.path.join(args.out, "granary", "silo", "silo-bench-timing.json")
         if not os.path.exists(timing_scene):
             os.makedirs(os.path.dirname(timing_scene), exist_ok=True)
@@ -384,6 +384,9 @@ def main():
         if "profile" in parts:
             import perfprofile
             perfprofile.run(args, cli, timing_scene)
+        if "interleave" in parts:
+            import interleave
+            interleave.run(args, cli, timing_scene)
     if "memory" in parts:
         import memprobe
         memprobe.run(args)

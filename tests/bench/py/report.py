@@ -352,6 +352,7 @@ def write(out, path):
                 f(r.get("q_error"), "%+.3f"), f(r.get("vz_error_D2"), "%.4f"), f(r.get("vz_error_Ds2"), "%.4f")))
         w.append("")
     dt_advice(w, T)
+    interleave_section(w, _load(out, "interleave") or {})
     savings_section(w, _load(out, "savings") or {}, G, L)
     profile_section(w, _load(out, "profile") or {}, G, L)
     memory_section(w, _load(out, "memory") or {}, _load(out, "sizes") or {})
@@ -576,6 +577,82 @@ def savings_section(w, V, G, L):
                      f(100 * (1 - q["cli_wall_s"] / lo["cli_wall_s"]) if lo.get("cli_wall_s") else None,
                        "%.0f%%")))
     w.append("")
+
+
+def interleave_section(w, I):
+    """The 2/1-thread and size ratios measured with every configuration in one
+    process, taking turns (tests/bench/py/interleave.py)."""
+    th, sz = I.get("threads") or [], I.get("sizes") or []
+    if not th and not sz:
+        return
+    w.append("## Ratios measured side by side in one process\n")
+    w.append("Separate runs a minute apart differ on this machine by more than a second thread's "
+             "gain or a larger packing's cost (the turn-by-turn ratios above). "
+             "`tests/bench/probe_interleave.c` holds every configuration in one process and "
+             "advances them in turns, in bursts of about %s particle-steps (a tenth of a second), "
+             "so the neighbours weigh on all of them alike (`tests/bench/run.sh interleave`).\n"
+             % f(I.get("burst_psteps")))
+    if th:
+        w.append("### Two threads against one\n")
+        w.append("The timing scene on 1 thread on each CPU, and on 2 threads pinned one to a CPU "
+                 "(as `granary run` runs them) and left to the kernel's scheduler (`--no-pin`). "
+                 "On this virtual machine one CPU can run slower than the other for minutes, so a "
+                 "1-thread run measures the CPU it landed on; the parallel efficiency sets the "
+                 "2-thread speed against the sum of both CPUs' 1-thread speeds, which does not "
+                 "depend on which is faster. With equal CPUs, 1.8x one thread means an efficiency "
+                 "of 0.90. Quartiles: of the ratio taken round by round. After each 2-thread "
+                 "burst the probe rests 30 ms, so that OpenMP's idle thread has stopped spinning "
+                 "(libgomp spins 300,000 pauses, about 7 ms here, before it sleeps) and does not "
+                 "slow the next 1-thread burst.\n")
+        w.append("| repeat | 1 thread, CPU 0 | 1 thread, CPU 1 | 2 threads pinned | 2 threads "
+                 "unpinned | pinned / CPU 0, CPU 1 | efficiency pinned (quartiles) | efficiency "
+                 "unpinned (quartiles) | same bits |")
+        w.append("|---|---|---|---|---|---|---|---|---|")
+        q = lambda v: "%s (%s)" % (f(v[1], "%.3f"), " to ".join(f(x, "%.3f") for x in (v[0], v[2]))) if v else "-"
+        for k, r in enumerate(th):
+            sp = r["speeds"]
+            w.append("| %d | %s | %s | %s | %s | %s, %s | %s | %s | %s |" % (
+                k + 1, f(sp.get("1@0")), f(sp.get("1@1")), f(sp.get("2")), f(sp.get("2@free")),
+                f(r["pinned_over_cpu"][0], "%.2f"), f(r["pinned_over_cpu"][1], "%.2f"),
+                q(r.get("efficiency_pinned_rounds")), q(r.get("efficiency_free_rounds")),
+                "yes" if r.get("same_bits") else "**no**"))
+        w.append("")
+        eff = [r["efficiency_pinned"] for r in th]
+        w.append("Efficiency over whole repeats: pinned %s, unpinned %s: 2 threads give %s times "
+                 "one thread on equal CPUs.\n" % (
+                     ", ".join(f(x, "%.3f") for x in eff),
+                     ", ".join(f(r["efficiency_free"], "%.3f") for r in th),
+                     f(2 * float(np.median(eff)), "%.2f")))
+        pipes = th[-1].get("pipe_seconds") or {}
+        if all(pipes.get(c) for c in ("1@0", "1@1", "2")):
+            w.append("Where the second thread loses (last repeat, each part's seconds over the "
+                     "timed bursts; ideal = what the two CPUs give together, "
+                     "1 / (1/a + 1/b)):\n")
+            w.append("| part | 1 thread, CPU 0 | 1 thread, CPU 1 | 2 threads | ideal | efficiency |")
+            w.append("|---|---|---|---|---|---|")
+            for part in ("neighbours", "forces", "integrate"):
+                a, b, c = (pipes[x].get(part) for x in ("1@0", "1@1", "2"))
+                if a and b and c:
+                    ideal = 1.0 / (1.0 / a + 1.0 / b)
+                    w.append("| %s | %s | %s | %s | %s | %s |" % (
+                        part, f(a, "%.3f"), f(b, "%.3f"), f(c, "%.3f"), f(ideal, "%.3f"),
+                        f(ideal / c, "%.2f")))
+            w.append("")
+    if sz:
+        w.append("### Cost per particle-step against size\n")
+        w.append("The cost-against-size packings on 1 thread, all on CPU 0, in bursts of about %s "
+                 "particle-steps; the cost per particle-step relative to 20,000 grains (above 1: "
+                 "slower), over whole repeats and round by round (quartiles):\n"
+                 % f(I.get("size_burst_psteps")))
+        ns = sorted(sz[0]["speeds"], key=int)
+        w.append("| repeat | " + " | ".join("N = %s" % n for n in ns) + " |")
+        w.append("|---|" + "---|" * len(ns))
+        for k, r in enumerate(sz):
+            w.append("| %d | " % (k + 1) + " | ".join(
+                "%s (%s)" % (f(r["cost_vs_20k"][n], "%.2f"), " to ".join(
+                    f(x, "%.2f") for x in (r["cost_vs_20k_rounds"][n][0], r["cost_vs_20k_rounds"][n][2])))
+                for n in ns) + " |")
+        w.append("")
 
 
 def profile_section(w, P, G, L):

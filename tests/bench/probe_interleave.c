@@ -1,0 +1,185 @@
+/* Configurations of the engine measured under the same conditions: all the
+ * simulations live in one process and advance in turns, in bursts of about
+ * the same number of particle-steps, so whatever the machine's neighbours do
+ * over a second or more falls on all of them alike. Separate runs a minute
+ * apart differ on a shared machine by more than the effects the bench has to
+ * show (a second thread's gain, the cost of a larger packing); bursts a tenth
+ * of a second apart do not.
+ *
+ *   probe_interleave [--burst PSTEPS] [--total PSTEPS] SCENE:THREADS[@CPU|@free] ...
+ *
+ * A 1-thread configuration with @CPU runs its bursts on that CPU alone (else
+ * anywhere): on a virtual machine one core can run slower than the other for
+ * minutes, and a 1-thread run then measures the core it landed on. Several
+ * threads are pinned one to a CPU as the CLI pins them (from CPU 0, or from
+ * @CPU), or left to the kernel's scheduler with @free. Each
+ * configuration first runs one burst untimed (its first neighbour build, the
+ * caches); then they take turns, the first of each round rotating, until
+ * each has run TOTAL particle-steps or its scene has no grains left. Prints
+ * one JSON line per burst (round, config, steps, particle-steps, seconds)
+ * and, per configuration, its step and state hash (the same scene must give
+ * the same bits on any thread count) and the seconds of each part of its
+ * pipeline over the timed bursts. Run by tests/bench/py/interleave.py. */
+#define _GNU_SOURCE
+#include <granary/scene_json.h>
+#include <granary/sim.h>
+#include <omp.h>
+#include <sched.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+enum { MAX_CONFIGS = 8 };
+
+typedef struct Config {
+    char scene[1024];
+    int threads, cpu; /* cpu < 0: any */
+    int free;         /* several threads, not pinned */
+    GrSim *sim;
+    long burst_steps;
+    double psteps;
+    double pipe0[GR_PIPE_COUNT]; /* the pipeline's seconds after the untimed burst */
+} Config;
+
+static int parse_config(const char *arg, Config *c)
+{
+    const char *colon = strrchr(arg, ':');
+    if (!colon || (size_t)(colon - arg) >= sizeof c->scene)
+        return 0;
+    memcpy(c->scene, arg, (size_t)(colon - arg));
+    c->scene[colon - arg] = '\0';
+    char *end;
+    c->threads = (int)strtol(colon + 1, &end, 10);
+    c->cpu = -1;
+    c->free = 0;
+    if (strcmp(end, "@free") == 0)
+        c->free = 1, end += 5;
+    else if (*end == '@')
+        c->cpu = (int)strtol(end + 1, &end, 10);
+    return *end == '\0' && c->threads >= 1 && (c->cpu >= -1 && c->cpu < CPU_SETSIZE);
+}
+
+static int pin(int cpu)
+{
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    if (cpu >= 0)
+        CPU_SET(cpu, &set);
+    else
+        for (int k = 0; k < CPU_SETSIZE; k++)
+            CPU_SET(k, &set);
+    return sched_setaffinity(0, sizeof set, &set);
+}
+
+/* One burst; returns its seconds, or a negative value on an engine error. */
+static double burst(Config *c, double *psteps, GrError *err)
+{
+    /* a 1-thread configuration with @CPU runs there; the engine pins the
+     * threads of the others itself */
+    if (pin(c->threads == 1 ? c->cpu : -1) != 0) {
+        gr_error_set(err, GR_ERR_INVALID, NULL, "cannot run on cpu %d (sched_setaffinity)", c->cpu);
+        return -1.0;
+    }
+    long before = gr_sim_grain_count(c->sim);
+    double t0 = omp_get_wtime();
+    if (gr_sim_advance(c->sim, c->burst_steps, NULL, err) != GR_OK)
+        return -1.0;
+    double dt = omp_get_wtime() - t0;
+    /* grains leave during a burst: count the mean of both ends */
+    *psteps = 0.5 * (double)(before + gr_sim_grain_count(c->sim)) * (double)c->burst_steps;
+    return dt;
+}
+
+static int usage(void)
+{
+    fprintf(stderr, "usage: probe_interleave [--burst PSTEPS] [--total PSTEPS] "
+                    "SCENE:THREADS[@CPU|@free] ...\n");
+    return 2;
+}
+
+int main(int argc, char **argv)
+{
+    double burst_psteps = 1.5e6, total_psteps = 6e7;
+    static Config cfg[MAX_CONFIGS];
+    int nc = 0, max_threads = 1;
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "--burst") == 0 && i + 1 < argc)
+            burst_psteps = atof(argv[++i]);
+        else if (strcmp(argv[i], "--total") == 0 && i + 1 < argc)
+            total_psteps = atof(argv[++i]);
+        else if (nc < MAX_CONFIGS && parse_config(argv[i], &cfg[nc]))
+            max_threads = cfg[nc].threads > max_threads ? cfg[nc].threads : max_threads, nc++;
+        else
+            return usage();
+    }
+    if (nc < 1 || !(burst_psteps >= 1.0) || !(total_psteps >= 1.0))
+        return usage();
+        /* The OpenMP threads start here, free to run anywhere: a thread started
+         * while the main one is pinned would inherit its single CPU. */
+#pragma omp parallel num_threads(max_threads)
+    {
+    }
+    GrError err;
+    for (int k = 0; k < nc; k++) {
+        Config *c = &cfg[k];
+        GrScene scene;
+        /* as the CLI runs them: several threads pinned from CPU 0 on, or from
+         * @CPU, or left to the scheduler (@free) */
+        GrRunOptions opt = {.threads = c->threads,
+                            .pin_threads = c->threads > 1 && !c->free,
+                            .first_cpu = c->cpu > 0 ? c->cpu : 0};
+        if (gr_scene_load(c->scene, &scene, &err) != GR_OK ||
+            !(c->sim = gr_sim_create_freeing(&scene, &opt, &err))) {
+            fprintf(stderr, "probe_interleave: %s: %s\n", c->scene, err.message);
+            return 1;
+        }
+        long n = gr_sim_grain_count(c->sim);
+        c->burst_steps = n > 0 ? (long)(burst_psteps / (double)n + 0.5) : 1;
+        c->burst_steps = c->burst_steps > 0 ? c->burst_steps : 1;
+        double ps;
+        if (burst(c, &ps, &err) < 0.0) {
+            fprintf(stderr, "probe_interleave: %s: %s\n", c->scene, err.message);
+            return 1;
+        }
+        gr_sim_pipe_seconds(c->sim, c->pipe0);
+    }
+    for (long round = 0;; round++) {
+        int ran = 0;
+        for (int q = 0; q < nc; q++) {
+            Config *c = &cfg[(q + round) % nc];
+            if (c->psteps >= total_psteps || gr_sim_grain_count(c->sim) == 0)
+                continue;
+            double ps, s = burst(c, &ps, &err);
+            if (s < 0.0) {
+                fprintf(stderr, "probe_interleave: %s: %s\n", c->scene, err.message);
+                return 1;
+            }
+            c->psteps += ps;
+            ran = 1;
+            /* OpenMP's idle threads spin for a while before they sleep
+             * (libgomp: 300,000 pauses, about 7 ms here): let them sleep
+             * before the next burst, which they would otherwise slow */
+            if (c->threads > 1)
+                nanosleep(&(struct timespec){0, 30000000L}, NULL);
+            printf("{\"round\": %ld, \"config\": %d, \"steps\": %ld, \"psteps\": %.0f, "
+                   "\"seconds\": %.6f}\n",
+                   round, (int)(c - cfg), c->burst_steps, ps, s);
+        }
+        if (!ran)
+            break;
+    }
+    for (int k = 0; k < nc; k++) {
+        double pipe[GR_PIPE_COUNT];
+        gr_sim_pipe_seconds(cfg[k].sim, pipe);
+        printf("{\"config\": %d, \"threads\": %d, \"cpu\": %d, \"grains\": %ld, \"step\": %ld, "
+               "\"state_hash\": \"%016llx\", \"pipe_seconds\": {",
+               k, cfg[k].threads, cfg[k].cpu, gr_sim_grain_count(cfg[k].sim),
+               gr_sim_step_count(cfg[k].sim), (unsigned long long)gr_sim_state_hash(cfg[k].sim));
+        for (int q = 0; q < GR_PIPE_COUNT; q++)
+            printf("%s\"%s\": %.4f", q ? ", " : "", gr_pipe_name(q), pipe[q] - cfg[k].pipe0[q]);
+        printf("}}\n");
+        gr_sim_free(cfg[k].sim);
+    }
+    return 0;
+}

@@ -1,0 +1,150 @@
+"""Ratios measured under the same conditions: tests/bench/probe_interleave.c
+holds several simulations in one process and advances them in turns, in
+bursts of about the same number of particle-steps (a tenth of a second or
+so), so the machine's neighbours weigh on every configuration alike. Separate
+runs a minute apart differ on this kind of machine by more than the effects
+measured here.
+
+- threads: the timing scene on 1 thread on each CPU, and on 2 threads pinned
+  (as the CLI runs them) and unpinned. On a virtual machine the two CPUs can
+  run at different speeds for minutes, so a 1-thread run measures the CPU it
+  landed on; the 2-thread speed is set against each CPU's and against their
+  sum (the parallel efficiency, which does not depend on which CPU is the
+  faster). All four must end in the same state hash.
+- sizes: the cost-against-size packings on 1 thread, all on CPU 0."""
+import json
+import os
+import statistics
+import subprocess
+
+import packings
+
+BURST = 1.5e6          # particle-steps per burst: about 0.1 s
+THREAD_TOTAL = 5e7     # particle-steps per configuration and repeat
+THREAD_REPEATS = 3
+THREAD_CONFIGS = ("1@0", "1@1", "2", "2@free")
+SIZE_BURST = 3e6       # 10 steps at 300,000 grains
+SIZE_TOTAL = 3e7
+SIZE_REPEATS = 2
+
+
+def find_probe(cli):
+    """probe_interleave from the build tree the CLI comes from."""
+    build = os.path.dirname(os.path.dirname(os.path.abspath(cli)))
+    p = os.path.join(build, "tests", "bench", "probe_interleave")
+    return p if os.access(p, os.X_OK) else None
+
+
+def probe(exe, specs, burst, total, log):
+    """Runs the probe; returns its bursts and its final states."""
+    cmd = [exe, "--burst", "%g" % burst, "--total", "%g" % total] + list(specs)
+    with open(log, "w") as so:
+        subprocess.check_call(cmd, stdout=so, stderr=subprocess.STDOUT)
+    rows = [json.loads(line) for line in open(log) if line.startswith("{")]
+    return [r for r in rows if "round" in r], [r for r in rows if "state_hash" in r]
+
+
+def speeds(bursts, nconf):
+    """Particle-steps per second of each configuration over all its bursts,
+    and each round's speeds (the rounds in which every configuration ran)."""
+    ps, sec, rounds = [0.0] * nconf, [0.0] * nconf, {}
+    for b in bursts:
+        ps[b["config"]] += b["psteps"]
+        sec[b["config"]] += b["seconds"]
+        rounds.setdefault(b["round"], {})[b["config"]] = b["psteps"] / b["seconds"]
+    full = [r for r in rounds.values() if len(r) == nconf]
+    return [p / s for p, s in zip(ps, sec)], full
+
+
+def quartiles(xs):
+    xs = sorted(xs)
+    n = len(xs)
+    return [xs[n // 4], statistics.median(xs), xs[(3 * n) // 4]] if n else []
+
+
+def threads(args, cli, exe, scene, d):
+    runs = []
+    for rep in range(THREAD_REPEATS):
+        specs = ["%s:%s" % (scene, c) for c in THREAD_CONFIGS]
+        bursts, states = probe(exe, specs, BURST, THREAD_TOTAL,
+                               os.path.join(d, "threads_%d.jsonl" % rep))
+        sp, rounds = speeds(bursts, len(THREAD_CONFIGS))
+        c0, c1, pinned, free = sp
+        runs.append({
+            "speeds": dict(zip(THREAD_CONFIGS, sp)),
+            "cpu1_over_cpu0": c1 / c0,
+            "pinned_over_cpu": [pinned / c0, pinned / c1],
+            "free_over_cpu": [free / c0, free / c1],
+            "efficiency_pinned": pinned / (c0 + c1),
+            "efficiency_free": free / (c0 + c1),
+            # per round: what the quartiles of the turn-by-turn ratio say about its spread
+            "efficiency_pinned_rounds": quartiles([r[2] / (r[0] + r[1]) for r in rounds]),
+            "efficiency_free_rounds": quartiles([r[3] / (r[0] + r[1]) for r in rounds]),
+            "rounds": len(rounds),
+            # each configuration's pipeline seconds over its timed bursts
+            "pipe_seconds": {c: st.get("pipe_seconds") for c, st in zip(THREAD_CONFIGS, states)},
+            "same_bits": len({s["state_hash"] for s in states}) == 1
+                         and len({s["step"] for s in states}) == 1,
+        })
+        print("interleaved threads, repeat %d: 1 thread %.3g (cpu0) %.3g (cpu1), 2 threads %.3g "
+              "pinned %.3g free; efficiency %.3f pinned, %.3f free"
+              % (rep + 1, c0, c1, pinned, free, runs[-1]["efficiency_pinned"],
+                 runs[-1]["efficiency_free"]))
+    return runs
+
+
+def sizes(args, exe, d):
+    from bench import settled_state, SIZES
+    base, _ = settled_state(args)
+    specs, ns = [], []
+    for n, steps in SIZES:
+        if n > args.max_size:
+            continue
+        pos = packings.stack(base, n)
+        scene = os.path.join(d, "size_%d.json" % n)
+        packings.write_scene(scene, pos, steps)
+        specs.append(scene + ":1@0")
+        ns.append(n)
+    runs = []
+    for rep in range(SIZE_REPEATS):
+        bursts, _ = probe(exe, specs, SIZE_BURST, SIZE_TOTAL,
+                          os.path.join(d, "sizes_%d.jsonl" % rep))
+        sp, rounds = speeds(bursts, len(ns))
+        ref = ns.index(20000) if 20000 in ns else 0
+        runs.append({
+            "speeds": dict(zip(map(str, ns), sp)),
+            # cost per particle-step relative to 20,000 grains: > 1 is slower
+            "cost_vs_20k": dict(zip(map(str, ns), (sp[ref] / s for s in sp))),
+            "cost_vs_20k_rounds": {str(n): quartiles([r[ref] / r[k] for r in rounds])
+                                   for k, n in enumerate(ns)},
+            "rounds": len(rounds),
+        })
+        print("interleaved sizes, repeat %d: cost per particle-step against 20k: %s"
+              % (rep + 1, ", ".join("%d %.2f" % (n, runs[-1]["cost_vs_20k"][str(n)]) for n in ns)))
+    for scene in specs:
+        path = scene.rsplit(":", 1)[0]
+        for f in (path, path + ".grains.h5"):
+            if os.path.exists(f):
+                os.remove(f)
+    return runs
+
+
+def run(args, cli, timing_scene):
+    from bench import load, save
+    res = load(args.out, "interleave")
+    if res and "interleave" not in args.redo:
+        return res
+    exe = find_probe(cli)
+    if not exe:
+        print("interleave: probe_interleave not built next to the CLI, skipped")
+        return {}
+    if (os.cpu_count() or 1) < 2:
+        print("interleave: one CPU, nothing to compare, skipped")
+        return {}
+    d = os.path.join(args.out, "interleave")
+    os.makedirs(d, exist_ok=True)
+    res = {"burst_psteps": BURST, "configs": list(THREAD_CONFIGS),
+           "threads": threads(args, cli, exe, timing_scene, d),
+           "size_burst_psteps": SIZE_BURST, "sizes": sizes(args, exe, d)}
+    save(args.out, "interleave", res)
+    return res
