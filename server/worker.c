@@ -457,7 +457,7 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
     const int nt = app->cfg.threads > 0 ? app->cfg.threads : omp_get_max_threads();
     const int slot_index = (int)(slot - app->slots);
     GrRunOptions opt = {.threads = app->cfg.threads,
-                        .pin_threads = (long)app->cfg.jobs * nt <= sysconf(_SC_NPROCESSORS_ONLN),
+                        .pin_threads = (long)app->cfg.jobs * nt <= gr_cpu_count(),
                         .first_cpu = slot_index * nt};
     int resumed = 0;
     r->sim = make_sim(r, &scene, &opt, &resumed, &err);

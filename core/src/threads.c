@@ -57,6 +57,12 @@ GrPinned *gr_threads_pin(const GrSim *sim)
     return p;
 }
 
+int gr_cpu_count(void)
+{
+    cpu_set_t set;
+    return sched_getaffinity(0, sizeof set, &set) == 0 ? CPU_COUNT(&set) : omp_get_num_procs();
+}
+
 void gr_threads_unpin(GrPinned *p)
 {
     if (!p)
@@ -67,6 +73,11 @@ void gr_threads_unpin(GrPinned *p)
 }
 
 #else /* no CPU sets: the scheduler places the threads */
+
+int gr_cpu_count(void)
+{
+    return omp_get_num_procs();
+}
 
 GrPinned *gr_threads_pin(const GrSim *sim)
 {

@@ -31,6 +31,10 @@ typedef struct GrRunOptions {
     int first_cpu;
 } GrRunOptions;
 
+/* The CPUs this process may run on (its affinity mask): what pin_threads
+ * counts first_cpu in. */
+int gr_cpu_count(void);
+
 /* ---- what the observer receives ---------------------------------------- */
 
 /* Geometry facts the measurements need, derived from the scene's walls. */
