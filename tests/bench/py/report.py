@@ -167,7 +167,9 @@ def write(out, path):
                  "load); all runs, particle-steps/s: %s.\n" % (len(reps[0][1]), "; ".join(
                      "%s %s" % (n, ", ".join(f(x) for x in v)) for n, v in reps)))
     if g1 and g2:
-        w.append("Granary 2 threads / 1 thread: %s.\n" % f(ratio(ps(g2), ps(g1)), "%.2f"))
+        w.append("Granary 2 threads / 1 thread: %s (separate runs; the same ratio measured in "
+                 "one process, against each CPU: \"Two threads against one\" below).\n"
+                 % f(ratio(ps(g2), ps(g1)), "%.2f"))
     turns = per_turn_ratios(lt, g1, g2)
     if turns:
         w.append("The same ratios turn by turn (each turn runs every configuration within about "
