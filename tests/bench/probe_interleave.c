@@ -60,15 +60,16 @@ static int parse_config(const char *arg, Config *c)
     return *end == '\0' && c->threads >= 1 && (c->cpu >= -1 && c->cpu < CPU_SETSIZE);
 }
 
+static cpu_set_t process_cpus; /* the set the probe was started with */
+
+/* The main thread on one CPU, or (cpu < 0) back on the process's own set. */
 static int pin(int cpu)
 {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    if (cpu >= 0)
+    cpu_set_t set = process_cpus;
+    if (cpu >= 0) {
+        CPU_ZERO(&set);
         CPU_SET(cpu, &set);
-    else
-        for (int k = 0; k < CPU_SETSIZE; k++)
-            CPU_SET(k, &set);
+    }
     return sched_setaffinity(0, sizeof set, &set);
 }
 
@@ -108,15 +109,21 @@ int main(int argc, char **argv)
             burst_psteps = atof(argv[++i]);
         else if (strcmp(argv[i], "--total") == 0 && i + 1 < argc)
             total_psteps = atof(argv[++i]);
-        else if (nc < MAX_CONFIGS && parse_config(argv[i], &cfg[nc]))
-            max_threads = cfg[nc].threads > max_threads ? cfg[nc].threads : max_threads, nc++;
-        else
+        else if (nc < MAX_CONFIGS && parse_config(argv[i], &cfg[nc])) {
+            if (cfg[nc].threads > max_threads)
+                max_threads = cfg[nc].threads;
+            nc++;
+        } else
             return usage();
     }
     if (nc < 1 || !(burst_psteps >= 1.0) || !(total_psteps >= 1.0))
         return usage();
-        /* The OpenMP threads start here, free to run anywhere: a thread started
-         * while the main one is pinned would inherit its single CPU. */
+    if (sched_getaffinity(0, sizeof process_cpus, &process_cpus) != 0) {
+        perror("probe_interleave: sched_getaffinity");
+        return 1;
+    }
+    /* The OpenMP threads start here, free to run anywhere: a thread started
+     * while the main one is pinned would inherit its single CPU. */
 #pragma omp parallel num_threads(max_threads)
     {
     }

@@ -62,7 +62,7 @@ def quartiles(xs):
     return [xs[n // 4], statistics.median(xs), xs[(3 * n) // 4]] if n else []
 
 
-def threads(args, cli, exe, scene, d):
+def threads(exe, scene, d):
     runs = []
     for rep in range(THREAD_REPEATS):
         specs = ["%s:%s" % (scene, c) for c in THREAD_CONFIGS]
@@ -72,9 +72,7 @@ def threads(args, cli, exe, scene, d):
         c0, c1, pinned, free = sp
         runs.append({
             "speeds": dict(zip(THREAD_CONFIGS, sp)),
-            "cpu1_over_cpu0": c1 / c0,
             "pinned_over_cpu": [pinned / c0, pinned / c1],
-            "free_over_cpu": [free / c0, free / c1],
             "efficiency_pinned": pinned / (c0 + c1),
             "efficiency_free": free / (c0 + c1),
             # per round: what the quartiles of the turn-by-turn ratio say about its spread
@@ -144,7 +142,7 @@ def run(args, cli, timing_scene):
     d = os.path.join(args.out, "interleave")
     os.makedirs(d, exist_ok=True)
     res = {"burst_psteps": BURST, "configs": list(THREAD_CONFIGS),
-           "threads": threads(args, cli, exe, timing_scene, d),
+           "threads": threads(exe, timing_scene, d),
            "size_burst_psteps": SIZE_BURST, "sizes": sizes(args, exe, d)}
     save(args.out, "interleave", res)
     return res

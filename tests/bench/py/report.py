@@ -581,6 +581,11 @@ def savings_section(w, V, G, L):
     w.append("")
 
 
+def _with_quartiles(value, q, fmt):
+    """'0.875 (0.836 to 0.917)': a value and the spread of its rounds [q1, median, q3]."""
+    return "%s (%s to %s)" % (f(value, fmt), f(q[0], fmt), f(q[2], fmt))
+
+
 def interleave_section(w, I):
     """The 2/1-thread and size ratios measured with every configuration in one
     process, taking turns (tests/bench/py/interleave.py)."""
@@ -610,7 +615,7 @@ def interleave_section(w, I):
                  "unpinned | pinned / CPU 0, CPU 1 | efficiency pinned (quartiles) | efficiency "
                  "unpinned (quartiles) | same bits |")
         w.append("|---|---|---|---|---|---|---|---|---|")
-        q = lambda v: "%s (%s)" % (f(v[1], "%.3f"), " to ".join(f(x, "%.3f") for x in (v[0], v[2]))) if v else "-"
+        q = lambda v: _with_quartiles(v[1], v, "%.3f") if v else "-"
         for k, r in enumerate(th):
             sp = r["speeds"]
             w.append("| %d | %s | %s | %s | %s | %s, %s | %s | %s | %s |" % (
@@ -651,8 +656,7 @@ def interleave_section(w, I):
         w.append("|---|" + "---|" * len(ns))
         for k, r in enumerate(sz):
             w.append("| %d | " % (k + 1) + " | ".join(
-                "%s (%s)" % (f(r["cost_vs_20k"][n], "%.2f"), " to ".join(
-                    f(x, "%.2f") for x in (r["cost_vs_20k_rounds"][n][0], r["cost_vs_20k_rounds"][n][2])))
+                _with_quartiles(r["cost_vs_20k"][n], r["cost_vs_20k_rounds"][n], "%.2f")
                 for n in ns) + " |")
         w.append("")
 
