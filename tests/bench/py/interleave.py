@@ -11,7 +11,14 @@ measured here.
   landed on; the 2-thread speed is set against each CPU's and against their
   sum (the parallel efficiency, which does not depend on which CPU is the
   faster). All four must end in the same state hash.
-- sizes: the cost-against-size packings on 1 thread, all on CPU 0."""
+- sizes: the cost-against-size packings on 1 thread, all on CPU 0.
+- threads by size: the larger packings on 1 thread on each CPU and on 2
+  pinned threads, as for the timing scene.
+- copies: several copies of the 20,000-grain packing advancing one step per
+  turn, beside the 300,000-grain one, also one step per turn: every copy's
+  step then finds its records evicted by the others' steps, as the large
+  packing's step does, so a copy costs what the large packing costs if the
+  difference between sizes is where the data comes from and not the work."""
 import json
 import os
 import statistics
@@ -26,6 +33,9 @@ THREAD_CONFIGS = ("1@0", "1@1", "2", "2@free")
 SIZE_BURST = 3e6       # 10 steps at 300,000 grains
 SIZE_TOTAL = 3e7
 SIZE_REPEATS = 2
+SIZE_THREAD_TOTAL = 1.5e7
+COPIES = 7             # of the 20,000-grain packing, beside the 300,000-grain one
+COPY_TOTAL = 6e6       # particle-steps per configuration: 300 steps of a copy, 20 of the large one
 
 
 def find_probe(cli):
@@ -91,22 +101,27 @@ def threads(exe, scene, d):
     return runs
 
 
-def sizes(args, exe, d):
+def size_scenes(args, d):
+    """The cost-against-size packings as scenes: {N: path}."""
     from bench import settled_state, SIZES
     base, _ = settled_state(args)
-    specs, ns = [], []
+    scenes = {}
     for n, steps in SIZES:
         if n > args.max_size:
             continue
-        pos = packings.stack(base, n)
         scene = os.path.join(d, "size_%d.json" % n)
-        packings.write_scene(scene, pos, steps)
-        specs.append(scene + ":1@0")
-        ns.append(n)
+        packings.write_scene(scene, packings.stack(base, n), steps)
+        scenes[n] = scene
+    return scenes
+
+
+def sizes(scenes, exe, d):
+    ns = sorted(scenes)
+    specs = [scenes[n] + ":1@0" for n in ns]
     runs = []
     for rep in range(SIZE_REPEATS):
-        bursts, _ = probe(exe, specs, SIZE_BURST, SIZE_TOTAL,
-                          os.path.join(d, "sizes_%d.jsonl" % rep))
+        bursts, states = probe(exe, specs, SIZE_BURST, SIZE_TOTAL,
+                               os.path.join(d, "sizes_%d.jsonl" % rep))
         sp, rounds = speeds(bursts, len(ns))
         ref = ns.index(20000) if 20000 in ns else 0
         runs.append({
@@ -116,15 +131,77 @@ def sizes(args, exe, d):
             "cost_vs_20k_rounds": {str(n): quartiles([r[ref] / r[k] for r in rounds])
                                    for k, n in enumerate(ns)},
             "rounds": len(rounds),
+            "ns_per_pstep": pipe_ns(bursts, states, ns),
         })
         print("interleaved sizes, repeat %d: cost per particle-step against 20k: %s"
               % (rep + 1, ", ".join("%d %.2f" % (n, runs[-1]["cost_vs_20k"][str(n)]) for n in ns)))
-    for scene in specs:
-        path = scene.rsplit(":", 1)[0]
+    return runs
+
+
+def pipe_ns(bursts, states, names):
+    """Each configuration's pipeline parts in nanoseconds per timed particle-step."""
+    out = {}
+    for st in states:
+        k = st["config"]
+        n = sum(b["psteps"] for b in bursts if b["config"] == k)
+        if n:
+            out[str(names[k])] = {p: 1e9 * v / n for p, v in (st.get("pipe_seconds") or {}).items()}
+    return out
+
+
+def threads_by_size(scenes, exe, d):
+    """2 pinned threads against 1 thread on each CPU, per packing from 20,000
+    grains up (the timing scene's group covers the small end)."""
+    out = {}
+    for n in sorted(scenes):
+        if n < 20000:
+            continue
+        specs = ["%s:%s" % (scenes[n], c) for c in ("1@0", "1@1", "2")]
+        bursts, states = probe(exe, specs, SIZE_BURST, SIZE_THREAD_TOTAL,
+                               os.path.join(d, "threads_n%d.jsonl" % n))
+        (c0, c1, two), rounds = speeds(bursts, 3)
+        out[str(n)] = {
+            "speeds": {"1@0": c0, "1@1": c1, "2": two},
+            "efficiency": two / (c0 + c1),
+            "efficiency_rounds": quartiles([r[2] / (r[0] + r[1]) for r in rounds]),
+            "same_bits": len({s["state_hash"] for s in states}) == 1
+                         and len({s["step"] for s in states}) == 1,
+        }
+        print("interleaved threads at %d grains: 1 thread %.3g (cpu0) %.3g (cpu1), 2 threads "
+              "%.3g; efficiency %.3f" % (n, c0, c1, two, out[str(n)]["efficiency"]))
+    return out
+
+
+def copies(scenes, exe, d):
+    """COPIES copies of the 20,000-grain packing and the 300,000-grain one,
+    one step per turn each, all on CPU 0."""
+    if 20000 not in scenes or 300000 not in scenes:
+        return {}
+    specs = [scenes[20000] + ":1@0"] * COPIES + [scenes[300000] + ":1@0"]
+    bursts, states = probe(exe, specs, 2e4, COPY_TOTAL, os.path.join(d, "copies.jsonl"))
+    # the large packing reaches the total in 20 turns, the copies in 300 (all
+    # of them cold: 7 x 7.8 MB): only the rounds in which all ran are used
+    _, rounds = speeds(bursts, len(specs))
+    copy = len(specs) - 1
+    cold = [sum(r[k] for k in range(copy)) / copy for r in rounds]
+    res = {
+        "copies": COPIES,
+        "rounds": len(rounds),
+        # medians over the rounds in which all of them ran
+        "copy_speed": statistics.median(cold) if rounds else None,
+        "large_speed": statistics.median([r[copy] for r in rounds]) if rounds else None,
+        "large_over_copy_rounds": quartiles([r[copy] / c for r, c in zip(rounds, cold)]),
+    }
+    print("interleaved copies: 20k one step per turn among %d copies %.3g p-steps/s, 300k %.3g"
+          % (COPIES, res["copy_speed"], res["large_speed"]))
+    return res
+
+
+def remove_scenes(scenes):
+    for path in scenes.values():
         for f in (path, path + ".grains.h5"):
             if os.path.exists(f):
                 os.remove(f)
-    return runs
 
 
 def run(args, cli, timing_scene):
@@ -142,7 +219,13 @@ def run(args, cli, timing_scene):
     d = os.path.join(args.out, "interleave")
     os.makedirs(d, exist_ok=True)
     res = {"burst_psteps": BURST, "configs": list(THREAD_CONFIGS),
-           "threads": threads(exe, timing_scene, d),
-           "size_burst_psteps": SIZE_BURST, "sizes": sizes(args, exe, d)}
+           "threads": threads(exe, timing_scene, d), "size_burst_psteps": SIZE_BURST}
+    scenes = size_scenes(args, d)
+    try:
+        res["sizes"] = sizes(scenes, exe, d)
+        res["threads_by_size"] = threads_by_size(scenes, exe, d)
+        res["copies"] = copies(scenes, exe, d)
+    finally:
+        remove_scenes(scenes)
     save(args.out, "interleave", res)
     return res

@@ -659,6 +659,74 @@ def interleave_section(w, I):
                 _with_quartiles(r["cost_vs_20k"][n], r["cost_vs_20k_rounds"][n], "%.2f")
                 for n in ns) + " |")
         w.append("")
+    copies_section(w, I.get("copies") or {}, sz)
+    threads_by_size_section(w, I.get("threads_by_size") or {}, th)
+
+
+def copies_section(w, C, sz):
+    """Whether the larger packings' cost is the work or where the data comes from."""
+    if not C or not C.get("copy_speed"):
+        return
+    nc = C["copies"]
+    last = sz[-1] if sz else {}
+    ns = last.get("ns_per_pstep") or {}
+    w.append("### Where the larger packings' cost comes from\n")
+    text = ("The same process then runs %d copies of the 20,000-grain packing and the "
+             "300,000-grain one, all on CPU 0, one step per turn each: each copy's step then "
+             "finds its grains' records and its list evicted from the caches by the other steps "
+             "(%d x 7.8 MB and 116 MB against a 32 MB last-level cache), as every step of the "
+             "large packing does. Over the %d rounds in which all of them ran (medians): a cold "
+             "copy %s particle-steps/s, 300,000 grains %s; 300,000 grains over a cold copy %s "
+             "(quartiles of the round-by-round ratio %s); in bursts of many steps, with its data "
+             "in the cache, the 20,000-grain packing ran at %s (above)." % (
+                 nc, nc, C["rounds"], f(C["copy_speed"]), f(C["large_speed"]),
+                 f(C["large_speed"] / C["copy_speed"], "%.2f"),
+                 " to ".join(f(x, "%.2f") for x in C["large_over_copy_rounds"][::2]),
+                 f((last.get("speeds") or {}).get("20000")))
+    r = C["large_speed"] / C["copy_speed"]
+    if 0.9 <= r <= 1.1:
+        text += (" A step of the small packing whose data has left the cache costs what a step "
+                 "of the large one costs: the rise of the cost with N is where the data comes "
+                 "from, not the work per particle-step (which the cachegrind counts above show "
+                 "flat).")
+    w.append(text + "\n")
+    a, b = ns.get("20000") or {}, ns.get("300000") or {}
+    if a.get("forces") and b.get("forces") and a.get("integrate") and b.get("integrate"):
+        flat = b["integrate"] < 1.1 * a["integrate"]
+        w.append("Per part, from 20,000 to 300,000 grains (the last repeat of the cost against "
+                 "size, ns per particle-step): the force pass %s to %s (%s), the integration %s "
+                 "to %s (%s). The force pass reaches each grain's neighbours across two layers of "
+                 "cells%s; the integration walks the records in order, which the hardware "
+                 "prefetches.\n" % (
+                     f(a["forces"], "%.1f"), f(b["forces"], "%.1f"),
+                     f(b["forces"] / a["forces"], "%.2fx"), f(a["integrate"], "%.1f"),
+                     f(b["integrate"], "%.1f"), f(b["integrate"] / a["integrate"], "%.2fx"),
+                     " and pays the rise" if flat else ""))
+
+
+def threads_by_size_section(w, T, th):
+    if not T:
+        return
+    w.append("### Two threads against one, by size\n")
+    w.append("The cost-against-size packings on 1 thread on each CPU and on 2 pinned threads, in "
+             "one process per size (bursts as above). Parallel efficiency as for the timing scene "
+             "(0.90 is 1.8x one thread on equal CPUs):\n")
+    w.append("| N | 1 thread, CPU 0 | 1 thread, CPU 1 | 2 threads | efficiency (quartiles) | "
+             "2 threads / mean of 1 thread | same bits |")
+    w.append("|---|---|---|---|---|---|---|")
+    if th:
+        eff = [r["efficiency_pinned"] for r in th]
+        w.append("| 14000 (the timing scene, above) | | | | %s to %s | %s to %s | |" % (
+            f(min(eff), "%.3f"), f(max(eff), "%.3f"), f(2 * min(eff), "%.2f"),
+            f(2 * max(eff), "%.2f")))
+    for n in sorted(T, key=int):
+        r = T[n]
+        sp, q = r["speeds"], r.get("efficiency_rounds")
+        w.append("| %s | %s | %s | %s | %s | %s | %s |" % (
+            n, f(sp["1@0"]), f(sp["1@1"]), f(sp["2"]),
+            _with_quartiles(r["efficiency"], q, "%.3f") if q else f(r["efficiency"], "%.3f"),
+            f(2 * r["efficiency"], "%.2f"), "yes" if r.get("same_bits") else "**no**"))
+    w.append("")
 
 
 def profile_section(w, P, G, L):
