@@ -19,6 +19,7 @@
 typedef struct RunArgs {
     const char *scene_file, *output, *save_packing, *save_at, *packing;
     int threads, quiet, no_pin;
+    int sweep; /* steps per sweep, 0 the engine's default */
 } RunArgs;
 
 typedef struct RunCtx {
@@ -53,7 +54,8 @@ static double now_s(void)
 static int usage(void)
 {
     fprintf(stderr, "usage: granary run SCENE.json -o RESULT.h5 [--threads N] [--no-pin] "
-                    "[--save-packing FILE [--save-at STAGE]] [--packing FILE] [--quiet]\n");
+                    "[--sweep K] [--save-packing FILE [--save-at STAGE]] [--packing FILE] "
+                    "[--quiet]\n");
     return CLI_USAGE;
 }
 
@@ -73,6 +75,15 @@ static int parse_args(int argc, char **argv, RunArgs *a)
                 return 0;
             }
             a->threads = (int)n;
+        } else if (strcmp(o, "--sweep") == 0 && has_value) {
+            char *end;
+            long n = strtol(argv[++i], &end, 10);
+            if (*end || n < 1 || n > 8) {
+                fprintf(stderr, "granary run: --sweep: '%s' is not a number of steps from 1 to 8\n",
+                        argv[i]);
+                return 0;
+            }
+            a->sweep = (int)n;
         } else if (strcmp(o, "--save-packing") == 0 && has_value)
             a->save_packing = argv[++i];
         else if (strcmp(o, "--save-at") == 0 && has_value)
@@ -234,6 +245,11 @@ static void print_summary(RunCtx *c, const char *path, double wall, const GrSim 
             printf(" (walls %.2f s)", part[GR_PIPE_WALLS]);
     }
     printf("\n");
+    printf("sweeps                 %ld", gr_sim_sweep_count(sim));
+    long over = gr_sim_sweep_overruns(sim);
+    if (over)
+        printf(" (%ld past the neighbour list's reach: single steps after it)", over);
+    printf("\n");
 }
 
 /* The engine, which takes the grains: the scene's grain arrays are freed on
@@ -242,7 +258,7 @@ static void print_summary(RunCtx *c, const char *path, double wall, const GrSim 
 static GrSim *make_sim(const RunArgs *a, GrScene *scene, GrError *err)
 {
     /* threads pinned one to a CPU unless asked not to (GrRunOptions) */
-    GrRunOptions opt = {.threads = a->threads, .pin_threads = !a->no_pin};
+    GrRunOptions opt = {.threads = a->threads, .pin_threads = !a->no_pin, .sweep_steps = a->sweep};
     if (!a->packing)
         return gr_sim_create_freeing(scene, &opt, err);
     GrState state;

@@ -13,8 +13,8 @@ static int cli_version(int argc, char **argv);
 
 static const CliCommand commands[] = {
     {"run",
-     "SCENE.json -o RESULT.h5 [--threads N] [--no-pin] [--save-packing FILE [--save-at STAGE]] "
-     "[--packing FILE] [--quiet]",
+     "SCENE.json -o RESULT.h5 [--threads N] [--no-pin] [--sweep K] "
+     "[--save-packing FILE [--save-at STAGE]] [--packing FILE] [--quiet]",
      "run a scene and write its result file", cli_run},
     {"validate", "SCENE.json", "check a scene: prints ok or the first error", cli_validate},
     {"expand", "SCENE.json", "print the scene's general form (shorthand expanded)", cli_expand},

@@ -33,14 +33,6 @@ static inline double keep_bits(double x, uint64_t mask)
     return x;
 }
 
-typedef struct SlabStat {
-    double max_overlap;
-    long max_grain;
-    long contacts;
-    double wall_s; /* seconds in the slab's wall contacts */
-    char pad[32];  /* one cache line per slab */
-} SlabStat;
-
 /* The chunk kernels, one per variant, each compiled for AVX-512, AVX2 and
  * the baseline ISA (picked at load time). Every clone gives the same bits:
  * the lanes do IEEE add, mul, div and sqrt in the order of gr_contact, and
@@ -74,7 +66,7 @@ GR_CHUNK_KERNEL(chunk_nrm_poly, 0, 0)
  * changes, and subtracts those on j at once, exactly as a single loop over
  * the pairs would: the sums, and so the bits, do not depend on the chunking. */
 static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k, const int rot,
-                                                              const int vir, SlabStat *st,
+                                                              const int vir, GrSlabStat *st,
                                                               GrContactRef *restrict cont)
 {
     GrStore *s = &sim->s;
@@ -301,6 +293,19 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
     st->wall_s = gr_wall_seconds() - tw;
 }
 
+void gr_slab_forces(GrSim *sim, int k, int vir, GrSlabStat *st, GrContactRef *cont)
+{
+    /* the variants as constants, so that each call inlines its own loops */
+    if (sim->rotation && vir)
+        slab_forces(sim, k, 1, 1, st, cont);
+    else if (sim->rotation)
+        slab_forces(sim, k, 1, 0, st, cont);
+    else if (vir)
+        slab_forces(sim, k, 0, 1, st, cont);
+    else
+        slab_forces(sim, k, 0, 0, st, cont);
+}
+
 /* The forces on slab k's grains come from slabs k - 1 and k only, and their
  * order is fixed as if every even slab ran before every odd one: an odd slab
  * runs after both its neighbours. Each thread runs its block in the order
@@ -338,7 +343,7 @@ static inline void wait_flag(GrNeigh *nb, int cut, long epoch)
 
 static inline __attribute__((always_inline)) void run_block(GrSim *sim, int t, long epoch,
                                                             const int rot, const int vir,
-                                                            SlabStat *st,
+                                                            GrSlabStat *st,
                                                             GrContactRef *restrict cont)
 {
     GrNeigh *nb = &sim->nb;
@@ -386,7 +391,7 @@ static inline __attribute__((always_inline)) void run_block(GrSim *sim, int t, l
 /* One thread's block with the loops compiled for the scene's variant: the
  * body of a parallel region is outlined before inlining, so the variant must
  * be chosen inside it, not passed in as a constant. */
-static void run_block_variant(GrSim *sim, int t, long epoch, SlabStat *st,
+static void run_block_variant(GrSim *sim, int t, long epoch, GrSlabStat *st,
                               GrContactRef *restrict cont)
 {
     const int rot = sim->rotation, vir = sim->want_virial;
@@ -401,7 +406,7 @@ static void run_block_variant(GrSim *sim, int t, long epoch, SlabStat *st,
 }
 
 /* Each thread works through the slabs of its own block (GrNeigh.own). */
-static void run_slabs(GrSim *sim, SlabStat *st)
+static void run_slabs(GrSim *sim, GrSlabStat *st)
 {
     GrNeigh *nb = &sim->nb;
     const int nt = gr_owners(nb);
@@ -423,7 +428,7 @@ static void run_slabs(GrSim *sim, SlabStat *st)
 
 void gr_forces(GrSim *sim)
 {
-    SlabStat st[130];
+    GrSlabStat st[GR_MAX_SLABS + 2];
     run_slabs(sim, st);
 
     /* reductions in slab order: deterministic */

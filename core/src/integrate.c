@@ -37,13 +37,6 @@ static void owned_range(const GrSim *sim, int t, long *i0, long *i1)
     *i1 = t == nb->nown - 1 ? sim->s.n : nb->slab_start[nb->own[t + 1]];
 }
 
-typedef struct DriftAcc {
-    double dmax;
-    long exits, esc;
-    int bad;
-    char pad[36]; /* one cache line per thread */
-} DriftAcc;
-
 /* A half kick: v += dt/2 (F/m + g), w += dt/2 T/I. */
 #define GR_HALF_KICK(v, w, i)                                                                      \
     do {                                                                                           \
@@ -68,7 +61,7 @@ static inline int grain_finite(GrV4 p, GrV4 v, GrV4 w)
  * (its state checked for finiteness), then this step's first half kick and
  * the drift. Both kicks use the same forces, in the same order of operations
  * as two separate passes: the bits do not depend on the fusion. */
-static void kick_drift(GrSim *sim, long i0, long i1, int pending, DriftAcc *acc)
+void gr_kick_drift(GrSim *sim, long i0, long i1, int pending, GrDrift *acc)
 {
     GrStore *s = &sim->s;
     const double h = 0.5 * sim->dt, dt = sim->dt;
@@ -76,7 +69,7 @@ static void kick_drift(GrSim *sim, long i0, long i1, int pending, DriftAcc *acc)
     const double exit_z = sim->exit_z;
     GrV4 *pos = s->pos, *vel = s->vel, *frc = s->frc, *omg = s->omg, *trq = s->trq;
     const float *ref = s->ref;
-    double dmax = 0.0;
+    double dmax = 0.0, vmax = 0.0;
     long exits = 0, esc = 0;
     int bad = 0;
     const double cx = sim->silo.center[0], cy = sim->silo.center[1];
@@ -93,6 +86,8 @@ static void kick_drift(GrSim *sim, long i0, long i1, int pending, DriftAcc *acc)
         }
         GR_HALF_KICK(v, w, i);
         vel[i] = v;
+        const double v2 = v.x * v.x + v.y * v.y + v.z * v.z;
+        vmax = v2 > vmax ? v2 : vmax;
         p.x += dt * v.x;
         p.y += dt * v.y;
         p.z += dt * v.z;
@@ -119,13 +114,14 @@ static void kick_drift(GrSim *sim, long i0, long i1, int pending, DriftAcc *acc)
         dmax = d2 > dmax ? d2 : dmax;
     }
     acc->dmax = dmax;
+    acc->vmax = vmax;
     acc->exits = exits;
     acc->esc = esc;
     acc->bad = bad;
 }
 
 /* The error for a grain whose state is not finite after the last step. */
-static GrStatus nonfinite_error(GrSim *sim, GrError *err)
+GrStatus gr_nonfinite_error(GrSim *sim, GrError *err)
 {
     const GrStore *s = &sim->s;
     long g = -1;
@@ -144,7 +140,7 @@ GrStatus gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, 
 {
     const double h = 0.5 * sim->dt, dt = sim->dt;
     const double gz = sim->gravity[2];
-    DriftAcc acc[GR_MAX_OWNERS];
+    GrDrift acc[GR_MAX_OWNERS];
     const int nt = gr_owners(&sim->nb);
     const int pending = sim->kick_pending;
 #pragma omp parallel num_threads(nt) if (nt > 1)
@@ -153,22 +149,26 @@ GrStatus gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, 
         long i0, i1;
         owned_range(sim, t, &i0, &i1);
         const double t0 = nt > 1 ? omp_get_wtime() : 0.0;
-        kick_drift(sim, i0, i1, pending, &acc[t]);
+        gr_kick_drift(sim, i0, i1, pending, &acc[t]);
         if (nt > 1)
             sim->nb.busy[t] += omp_get_wtime() - t0;
     }
     sim->kick_pending = 0;
-    double dmax = 0.0;
+    double dmax = 0.0, vmax = 0.0;
     long exits = 0, esc = 0;
     int bad = 0;
     for (int t = 0; t < nt; t++) {
         dmax = acc[t].dmax > dmax ? acc[t].dmax : dmax;
+        vmax = acc[t].vmax > vmax ? acc[t].vmax : vmax;
         exits += acc[t].exits;
         esc = acc[t].esc > esc ? acc[t].esc : esc;
         bad |= acc[t].bad;
     }
     if (bad)
-        return nonfinite_error(sim, err);
+        return gr_nonfinite_error(sim, err);
+    sim->last_d2 = dmax;
+    sim->prev_v2 = isfinite(sim->last_v2) ? sim->last_v2 : vmax;
+    sim->last_v2 = vmax;
     *max_disp2 = dmax;
     *escaped = esc - 1;
     double t_new = sim->run.time + dt;
@@ -226,7 +226,7 @@ GrStatus gr_kick_flush(GrSim *sim, GrError *err)
         bad |= kick_range(sim, i0, i1);
     }
     sim->kick_pending = 0;
-    return bad ? nonfinite_error(sim, err) : GR_OK;
+    return bad ? gr_nonfinite_error(sim, err) : GR_OK;
 }
 
 /* The end of a step: the piston's second half kick now (its state is a few

@@ -17,7 +17,11 @@
 
 #include "sim_internal.h"
 
-#define MAX_SLABS 64
+/* Slabs per scene: up to 64, or one per about 1,024 grains in larger scenes
+ * (up to GR_MAX_SLABS), so that the few slabs a multi-step sweep has in hand
+ * at once (sweep.c) stay in the cache. */
+#define BASE_SLABS 64
+#define GRAINS_PER_SLAB 1024
 
 /* Room for a rebuild's temporary arrays: the histories' array past the
  * carried histories compacted at its front (collect_carry), when it is big
@@ -258,7 +262,10 @@ static void cut_slabs(GrSim *sim)
     long n = sim->s.n;
     int layers = nb->dims[2];
     long per_layer = (long)nb->dims[0] * nb->dims[1];
-    int ns = layers < MAX_SLABS ? layers : MAX_SLABS;
+    long want = n / GRAINS_PER_SLAB > BASE_SLABS ? n / GRAINS_PER_SLAB : BASE_SLABS;
+    if (want > GR_MAX_SLABS)
+        want = GR_MAX_SLABS;
+    int ns = layers < want ? layers : (int)want;
     if (ns > 1)
         ns &= ~1; /* even: the two colour phases pair up */
     if (n < 4096 || ns < 2)
@@ -551,7 +558,7 @@ static GrStatus build_hits(GrSim *sim, GrError *err)
         return GR_OK;
     double margin = sim->skin;
     /* count per slab, then fill per slab: each slab's hits stay contiguous */
-    long counts[MAX_SLABS + 1] = {0};
+    long counts[GR_MAX_SLABS + 1] = {0};
     int nt = sim->threads;
     int ns = nb->nslab;
 #pragma omp parallel for schedule(dynamic, 1) num_threads(nt) if (s->n > 8192)
@@ -606,7 +613,8 @@ static GrStatus build_hits(GrSim *sim, GrError *err)
  * silo bench (about 2.5, 11, 15 and 4 ns). The threads meet at the end of
  * the force pass and of the kicks, so with two threads the cut minimises the
  * larger share of the forces plus the larger share of the kicks; with more,
- * blocks of equal total cost.
+ * blocks of equal total cost. Steps run in sweeps (sweep.c) meet only at the
+ * sweep's end: there the cut evens the two blocks' total costs.
  *
  * Each share is divided by its thread's measured speed (update_speeds): on a
  * shared machine one core can run persistently slower than the other, and the
@@ -648,7 +656,7 @@ static void assign_owners(GrSim *sim)
     nb->own[nt] = ns;
     if (nt == 1)
         return;
-    double cost[130], grain_cost[130];
+    double cost[GR_MAX_SLABS + 2], grain_cost[GR_MAX_SLABS + 2];
     for (int k = 0; k < ns; k++) {
         int32_t g0 = nb->slab_start[k], g1 = nb->slab_start[k + 1];
         long live = 0;
@@ -667,13 +675,15 @@ static void assign_owners(GrSim *sim)
             tot[1] += grain_cost[k];
         }
         const double s0 = nb->speed[0], s1 = nb->speed[1];
+        const int sweeping = sim->sweep_steps > 1 && !sim->sweep_off;
         double lo[2] = {0, 0}, best = INFINITY, best_lo = 0.0;
         int best_m = ns / 2;
         for (int m = 1; m < ns; m++) {
             lo[0] += cost[m - 1];
             lo[1] += grain_cost[m - 1];
-            double w =
-                fmax(lo[0] / s0, (tot[0] - lo[0]) / s1) + fmax(lo[1] / s0, (tot[1] - lo[1]) / s1);
+            double w = sweeping ? fmax((lo[0] + lo[1]) / s0, (tot[0] + tot[1] - lo[0] - lo[1]) / s1)
+                                : fmax(lo[0] / s0, (tot[0] - lo[0]) / s1) +
+                                      fmax(lo[1] / s0, (tot[1] - lo[1]) / s1);
             if (w < best) {
                 best = w;
                 best_m = m;
@@ -685,7 +695,7 @@ static void assign_owners(GrSim *sim)
         nb->block_cost[1] = tot[0] + tot[1] - best_lo;
         return;
     }
-    double prefix[131], total = 0.0;
+    double prefix[GR_MAX_SLABS + 2], total = 0.0;
     prefix[0] = 0.0;
     for (int k = 0; k < ns; k++) {
         total += cost[k] + grain_cost[k];
@@ -803,6 +813,7 @@ GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err)
     nb->scratch_cap = 0;
     sim->piston.z_ref = sim->piston.z;
     sim->force_rebuild = 0;
+    sim->last_d2 = 0.0; /* the reference positions are these */
     nb->rebuilds++;
     return GR_OK;
 }

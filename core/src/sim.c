@@ -128,8 +128,11 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, uint64_t pref
     sim->scene_prefix = prefix;
     const GrScene *sc = scene;
     sim->threads = opt && opt->threads > 0 ? opt->threads : omp_get_max_threads();
+    sim->last_v2 = sim->prev_v2 = INFINITY;
     sim->pin_threads = opt && opt->pin_threads;
     sim->first_cpu = opt ? opt->first_cpu : 0;
+    int k = opt && opt->sweep_steps > 0 ? opt->sweep_steps : GR_SWEEP_DEFAULT;
+    sim->sweep_steps = k > GR_SWEEP_MAX ? GR_SWEEP_MAX : k;
     sim->nmat = sc->nmaterials;
     sim->rotation = 0;
     for (int a = 0; a < sc->nmaterials; a++)
@@ -215,6 +218,7 @@ void gr_sim_free(GrSim *sim)
         return;
     gr_store_free(&sim->s);
     gr_neigh_free(&sim->nb);
+    gr_sweep_free(sim);
     free(sim->exit_time);
     free(sim->field_buf);
     free(sim->snap_buf);
@@ -307,6 +311,7 @@ void gr_sim_set_grain_velocity(GrSim *sim, long i, const double v[3], const doub
 {
     if (i < 0 || i >= sim->s.n)
         return;
+    sim->last_v2 = sim->prev_v2 = INFINITY; /* measured again by a single step */
     if (v) {
         sim->s.vel[i].x = v[0];
         sim->s.vel[i].y = v[1];
@@ -392,5 +397,15 @@ size_t gr_sim_memory_bytes(const GrSim *sim)
         b += (size_t)nb->cont_cap[t] * sizeof(GrContactRef);
     b += (size_t)nb->cells_cap * sizeof(int32_t);
     b += (size_t)nb->hits_cap * sizeof(GrWallHit) + (size_t)nb->wcarry_cap * sizeof(GrWallHit);
-    return b;
+    return b + gr_sweep_bytes(sim);
+}
+
+long gr_sim_sweep_count(const GrSim *sim)
+{
+    return sim->sweeps;
+}
+
+long gr_sim_sweep_overruns(const GrSim *sim)
+{
+    return sim->sweep_overruns;
 }

@@ -39,8 +39,14 @@ typedef struct GrPairCoef {
 #define GR_GONE(p) ((p).w == 0.0)
 #define GR_PARK_Z (-1.0e9)
 
-/* At most this many threads share the force pass (there are at most 64 slabs). */
+/* At most this many threads share the force pass. */
 #define GR_MAX_OWNERS 64
+/* At most this many slabs (neighbour.c cuts them: up to 64, more in large
+ * scenes, so that the few a multi-step sweep works on at once stay in cache). */
+#define GR_MAX_SLABS 512
+/* At most this many steps in one sweep (sweep.c), and the default. */
+#define GR_SWEEP_MAX 8
+#define GR_SWEEP_DEFAULT 4
 
 typedef struct GrStore {
     long n, cap;
@@ -53,6 +59,27 @@ typedef struct GrStore {
     int64_t *id;
     int32_t *mat;
 } GrStore;
+
+/* What one slab's force pass found: the largest overlap and its grain, the
+ * contacts, the seconds in the wall contacts. One cache line per slab. */
+typedef struct GrSlabStat {
+    double max_overlap;
+    long max_grain;
+    long contacts;
+    double wall_s;
+    char pad[32];
+} GrSlabStat;
+
+/* What one range's kicks and drift found: the largest squared displacement
+ * since the last rebuild and squared speed, grains that left, the last grain
+ * through the plate outside the orifice (index + 1, 0 none), a non-finite
+ * state. One cache line per range. */
+typedef struct GrDrift {
+    double dmax, vmax;
+    long exits, esc;
+    int bad;
+    char pad[28];
+} GrDrift;
 
 /* A grain-grain pair found in contact by the force pass: grains i < j and the
  * pair's index p in the neighbour list (for its history). A thread lists the
@@ -91,7 +118,7 @@ typedef struct GrNeigh {
     int32_t *cell_start; /* ncells + 1 */
     /* slabs */
     int nslab;
-    int32_t slab_start[130];
+    int32_t slab_start[GR_MAX_SLABS + 2];
     /* which thread does which slabs: thread t the contiguous block
      * own[t] .. own[t+1]-1, balanced by work at each rebuild. Only who does
      * the work depends on the thread count, never the order of any sum. */
@@ -118,7 +145,7 @@ typedef struct GrNeigh {
     /* wall contacts */
     GrWallHit *hits;
     long nhits, hits_cap;
-    int32_t slab_hit_start[130];
+    int32_t slab_hit_start[GR_MAX_SLABS + 2];
     /* carried histories */
     long ncarry; /* histories waiting for the next list, at the front of pi, j, xi */
     GrWallHit *wcarry;
@@ -202,6 +229,15 @@ struct GrSim {
     int force_rebuild;
     int want_virial;
     int kick_pending; /* the grains' second half kick of the last step is not done yet */
+    /* the last drift's largest squared displacement since the rebuild (0
+     * right after one), and the largest squared speeds of the last two drifts
+     * (infinite after the state was set from outside: the next step is a
+     * single one, which measures them): what a sweep's margin starts from */
+    double last_d2, last_v2, prev_v2;
+    int sweep_steps; /* GrRunOptions: steps per sweep, 1 = none */
+    int sweep_off;   /* after an overrun: single steps for the rest of the run */
+    long sweeps, sweep_overruns;
+    struct GrSweep *sweep; /* sweep.c's buffers, made at the first sweep */
     /* measurements of the last force pass */
     double max_overlap; /* m */
     long max_overlap_grain;
@@ -231,6 +267,9 @@ void gr_neigh_free(GrNeigh *nb);
 
 /* forces.c */
 void gr_forces(GrSim *sim);
+/* Slab k's pairs and wall contacts on their own, as gr_forces runs them (the
+ * order of the sums is the caller's to keep), with the contact virial when vir. */
+void gr_slab_forces(GrSim *sim, int k, int vir, GrSlabStat *st, GrContactRef *cont);
 
 /* walls.c: candidate test and contact geometry */
 int gr_wall_near(const GrSim *sim, int wall, const GrV4 *p, double margin);
@@ -246,6 +285,9 @@ double gr_piston_weight_factor(const GrSim *sim, double t);
 GrStatus gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long *escaped,
                             GrError *err);
 GrStatus gr_integrate_second(GrSim *sim, GrError *err);
+/* Grains [i0, i1): the pending second half kick when pending, the first half
+ * kick and the drift, forces cleared (what gr_integrate_first does to all). */
+void gr_kick_drift(GrSim *sim, long i0, long i1, int pending, GrDrift *acc);
 GrStatus gr_kick_flush(GrSim *sim, GrError *err);
 double gr_kinetic_energy(const GrSim *sim);
 long gr_count_grains(const GrSim *sim, long *in_silo);
@@ -275,6 +317,20 @@ GrStatus gr_particles_emit(GrSim *sim, const GrObserver *obs, GrError *err);
 
 /* step.c */
 GrStatus gr_step(GrSim *sim, GrError *err);
+/* The errors that stop a step: a grain through the base plate outside the
+ * orifice, an overlap beyond the limit (sim->max_overlap and its grain), a
+ * non-finite state after the last step (integrate.c). */
+GrStatus gr_escape_error(GrSim *sim, long grain, GrError *err);
+GrStatus gr_overlap_error(GrSim *sim, GrError *err);
+GrStatus gr_nonfinite_error(GrSim *sim, GrError *err);
+
+/* sweep.c: up to k steps in one sweep over the slabs, the same operations as
+ * k calls of gr_step; *done: how many steps it ran (1 when it fell back to
+ * gr_step: a rebuild may come within k steps, a piston, more than two
+ * blocks). The caller makes sure nothing reads the state between them. */
+GrStatus gr_sweep(GrSim *sim, int k, int *done, GrError *err);
+void gr_sweep_free(GrSim *sim);
+size_t gr_sweep_bytes(const GrSim *sim);
 double gr_wall_seconds(void);
 
 /* sim.c: a simulation with its store and constants but no grains yet */

@@ -362,6 +362,68 @@ static GrStatus progress(GrSim *sim, const GrObserver *obs, ProgressClock *pc, i
 
 static GrStatus run_stages(GrSim *sim, const GrObserver *obs, long limit, GrError *err);
 
+/* Whether the stage check reads the state after the step that ends at time t
+ * with this step count (stage_check's own schedule). */
+static int stage_reads(const GrSim *sim, const GrStage *st, long step, double t)
+{
+    const double elapsed = t - sim->run.stage_t0, tol = 0.5 * sim->dt;
+    switch (st->type) {
+    case GR_STAGE_FILL:
+        if (step % 50 == 0)
+            return 1;
+        break;
+    case GR_STAGE_SETTLE:
+        if (step % 100 == 0)
+            return 1;
+        break;
+    case GR_STAGE_DISCHARGE:
+        if (step % 20 == 0)
+            return 1;
+        break;
+    case GR_STAGE_RUN:
+        if (elapsed >= st->max_time - tol)
+            return 1;
+        break;
+    default:
+        return 1;
+    }
+    return st->max_time > 0 && elapsed >= st->max_time - tol;
+}
+
+/* How many of the next steps may run in one sweep (sweep.c): none of them but
+ * the last may be followed by anything that reads the state (a sync point,
+ * a series sample, particles, the stage's check), and none may need the
+ * contact virial (a field snapshot). st: the stage, NULL past the last. */
+static int sweep_room(const GrSim *sim, const GrStage *st, const GrObserver *obs, long limit,
+                      long done, long sync_every)
+{
+    const GrRun *run = &sim->run;
+    const GrOutputs *out = &sim->scene.outputs;
+    int k = sim->sweep_off ? 1 : sim->sweep_steps;
+    if (limit >= 0 && limit - done < k)
+        k = (int)(limit - done);
+    if (k < 2 || !st)
+        return k < 1 ? 1 : k;
+    if (out->series_interval <= 0)
+        return 1;
+    const int discharging = st->type == GR_STAGE_DISCHARGE;
+    const int fields = discharging && out->field_every > 0 && obs && obs->on_field;
+    const int particles = out->particles_every > 0 && (discharging || out->particles_all_stages);
+    double t = run->time;
+    for (int j = 1; j <= k; j++) {
+        const long step = run->step + j;
+        t += sim->dt; /* as the clock adds it */
+        if (fields && step % out->field_every == 0)
+            return j - 1 > 1 ? j - 1 : 1;
+        if (j == k)
+            break;
+        if (step % sync_every == 0 || t >= run->next_series - 0.5 * sim->dt ||
+            (particles && step % out->particles_every == 0) || stage_reads(sim, st, step, t))
+            return j;
+    }
+    return k;
+}
+
 /* The run, and its state left whole: no kick pending for the caller. */
 GrStatus gr_stages_run(GrSim *sim, const GrObserver *obs, long limit, GrError *err)
 {
@@ -389,11 +451,14 @@ static GrStatus run_stages(GrSim *sim, const GrObserver *obs, long limit, GrErro
         if (run->stage >= sim->scene.nstages) {
             if (limit < 0)
                 break;
-            s = gr_step(sim, err);
+            int ran = 1;
+            int k = sweep_room(sim, NULL, obs, limit, done, sync_every);
+            s = k > 1 ? gr_sweep(sim, k, &ran, err) : gr_step(sim, err);
             if (s != GR_OK)
                 return s;
-            run->particle_steps += (double)sim->s.n;
-            done++;
+            for (int j = 0; j < ran; j++)
+                run->particle_steps += (double)sim->s.n;
+            done += ran;
             continue;
         }
         if (!run->stage_begun) {
@@ -421,11 +486,14 @@ static GrStatus run_stages(GrSim *sim, const GrObserver *obs, long limit, GrErro
                         (run->step + 1) % out->field_every == 0 && obs && obs->on_field;
         sim->want_virial = field_due;
 
-        s = gr_step(sim, err);
+        int ran = 1;
+        int k = field_due ? 1 : sweep_room(sim, st, obs, limit, done, sync_every);
+        s = k > 1 ? gr_sweep(sim, k, &ran, err) : gr_step(sim, err);
         if (s != GR_OK)
             return s;
-        run->particle_steps += (double)sim->s.n;
-        done++;
+        for (int j = 0; j < ran; j++)
+            run->particle_steps += (double)sim->s.n;
+        done += ran;
         const double t_out = gr_wall_seconds();
 
         if (out->series_interval <= 0 || run->time >= run->next_series - 0.5 * sim->dt) {
@@ -447,7 +515,7 @@ static GrStatus run_stages(GrSim *sim, const GrObserver *obs, long limit, GrErro
             if (s != GR_OK)
                 return s;
         }
-        if ((run->step & 63) == 0) {
+        if ((run->step & ~63L) != ((run->step - ran) & ~63L)) { /* crossed a multiple of 64 */
             s = progress(sim, obs, &pc, 0, err);
             if (s != GR_OK)
                 return s;

@@ -22,6 +22,28 @@ const char *gr_pipe_name(int pipe)
     return pipe >= 0 && pipe < GR_PIPE_COUNT ? names[pipe] : "?";
 }
 
+GrStatus gr_escape_error(GrSim *sim, long grain, GrError *err)
+{
+    return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
+                        "stage %s, step %ld, t = %.9g s: grain %lld went through the base "
+                        "plate outside the orifice",
+                        gr_stage_label(sim), sim->run.step + 1, sim->run.time + sim->dt,
+                        (long long)sim->s.id[grain]);
+}
+
+GrStatus gr_overlap_error(GrSim *sim, GrError *err)
+{
+    long g = sim->max_overlap_grain;
+    return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
+                        "stage %s, step %ld, t = %.9g s: grain %lld overlaps by %.3g%% of "
+                        "its diameter, beyond the limit of %.3g%% (numerics.max_overlap); "
+                        "the time step is too large or the scene too violent",
+                        gr_stage_label(sim), sim->run.step + 1, sim->run.time + sim->dt,
+                        g >= 0 ? (long long)sim->s.id[g] : -1LL,
+                        100.0 * sim->max_overlap / (2.0 * sim->s.pos[g >= 0 ? g : 0].w),
+                        100.0 * sim->scene.numerics.max_overlap);
+}
+
 GrStatus gr_step(GrSim *sim, GrError *err)
 {
     double t0 = gr_wall_seconds();
@@ -31,11 +53,7 @@ GrStatus gr_step(GrSim *sim, GrError *err)
     if (st != GR_OK)
         return st;
     if (esc >= 0)
-        return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
-                            "stage %s, step %ld, t = %.9g s: grain %lld went through the base "
-                            "plate outside the orifice",
-                            gr_stage_label(sim), sim->run.step + 1, sim->run.time + sim->dt,
-                            (long long)sim->s.id[esc]);
+        return gr_escape_error(sim, esc, err);
     double t1 = gr_wall_seconds();
     double half = 0.5 * sim->skin;
     if (sim->force_rebuild || d2 > half * half || pdisp > half) {
@@ -46,17 +64,8 @@ GrStatus gr_step(GrSim *sim, GrError *err)
     double t2 = gr_wall_seconds();
     gr_forces(sim);
     double t3 = gr_wall_seconds();
-    if (sim->max_overlap > sim->overlap_limit) {
-        long g = sim->max_overlap_grain;
-        return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
-                            "stage %s, step %ld, t = %.9g s: grain %lld overlaps by %.3g%% of "
-                            "its diameter, beyond the limit of %.3g%% (numerics.max_overlap); "
-                            "the time step is too large or the scene too violent",
-                            gr_stage_label(sim), sim->run.step + 1, sim->run.time + sim->dt,
-                            g >= 0 ? (long long)sim->s.id[g] : -1LL,
-                            100.0 * sim->max_overlap / (2.0 * sim->s.pos[g >= 0 ? g : 0].w),
-                            100.0 * sim->scene.numerics.max_overlap);
-    }
+    if (sim->max_overlap > sim->overlap_limit)
+        return gr_overlap_error(sim, err);
     if (sim->max_overlap > sim->run.max_overlap_acc)
         sim->run.max_overlap_acc = sim->max_overlap;
     st = gr_integrate_second(sim, err);

@@ -6,13 +6,14 @@
  * show (a second thread's gain, the cost of a larger packing); bursts a tenth
  * of a second apart do not.
  *
- *   probe_interleave [--burst PSTEPS] [--total PSTEPS] SCENE:THREADS[@CPU|@free] ...
+ *   probe_interleave [--burst PSTEPS] [--total PSTEPS] SCENE:THREADS[@CPU|@free][/SWEEP] ...
  *
  * A 1-thread configuration with @CPU runs its bursts on that CPU alone (else
  * anywhere): on a virtual machine one core can run slower than the other for
  * minutes, and a 1-thread run then measures the core it landed on. Several
  * threads are pinned one to a CPU as the CLI pins them (from CPU 0, or from
- * @CPU), or left to the kernel's scheduler with @free. Each
+ * @CPU), or left to the kernel's scheduler with @free. /SWEEP sets the
+ * engine's steps per sweep (GrRunOptions.sweep_steps; 1: one at a time). Each
  * configuration first runs one burst untimed (its first neighbour build, the
  * caches); then they take turns, the first of each round rotating, until
  * each has run TOTAL particle-steps or its scene has no grains left. Prints
@@ -36,6 +37,7 @@ typedef struct Config {
     char scene[1024];
     int threads, cpu; /* cpu < 0: any */
     int free;         /* several threads, not pinned */
+    int sweep;        /* GrRunOptions.sweep_steps, 0 the default */
     GrSim *sim;
     long burst_steps;
     double psteps;
@@ -57,7 +59,11 @@ static int parse_config(const char *arg, Config *c)
         c->free = 1, end += 5;
     else if (*end == '@')
         c->cpu = (int)strtol(end + 1, &end, 10);
-    return *end == '\0' && c->threads >= 1 && (c->cpu >= -1 && c->cpu < CPU_SETSIZE);
+    c->sweep = 0;
+    if (*end == '/')
+        c->sweep = (int)strtol(end + 1, &end, 10);
+    return *end == '\0' && c->threads >= 1 && (c->cpu >= -1 && c->cpu < CPU_SETSIZE) &&
+           c->sweep >= 0;
 }
 
 static cpu_set_t process_cpus; /* the set the probe was started with */
@@ -135,7 +141,8 @@ int main(int argc, char **argv)
          * @CPU, or left to the scheduler (@free) */
         GrRunOptions opt = {.threads = c->threads,
                             .pin_threads = c->threads > 1 && !c->free,
-                            .first_cpu = c->cpu > 0 ? c->cpu : 0};
+                            .first_cpu = c->cpu > 0 ? c->cpu : 0,
+                            .sweep_steps = c->sweep};
         if (gr_scene_load(c->scene, &scene, &err) != GR_OK ||
             !(c->sim = gr_sim_create_freeing(&scene, &opt, &err))) {
             fprintf(stderr, "probe_interleave: %s: %s\n", c->scene, err.message);
@@ -180,9 +187,11 @@ int main(int argc, char **argv)
         double pipe[GR_PIPE_COUNT];
         gr_sim_pipe_seconds(cfg[k].sim, pipe);
         printf("{\"config\": %d, \"threads\": %d, \"cpu\": %d, \"grains\": %ld, \"step\": %ld, "
-               "\"state_hash\": \"%016llx\", \"pipe_seconds\": {",
+               "\"state_hash\": \"%016llx\", \"sweeps\": %ld, \"sweep_overruns\": %ld, "
+               "\"pipe_seconds\": {",
                k, cfg[k].threads, cfg[k].cpu, gr_sim_grain_count(cfg[k].sim),
-               gr_sim_step_count(cfg[k].sim), (unsigned long long)gr_sim_state_hash(cfg[k].sim));
+               gr_sim_step_count(cfg[k].sim), (unsigned long long)gr_sim_state_hash(cfg[k].sim),
+               gr_sim_sweep_count(cfg[k].sim), gr_sim_sweep_overruns(cfg[k].sim));
         for (int q = 0; q < GR_PIPE_COUNT; q++)
             printf("%s\"%s\": %.4f", q ? ", " : "", gr_pipe_name(q), pipe[q] - cfg[k].pipe0[q]);
         printf("}}\n");

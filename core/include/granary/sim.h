@@ -29,6 +29,10 @@ typedef struct GrRunOptions {
      * CPUs, and when OpenMP binds threads itself (OMP_PROC_BIND). */
     int pin_threads;
     int first_cpu;
+    /* Steps per sweep over the slabs (0 = the engine's default, 1 = one step
+     * at a time): several steps in one sweep use each slab's records while
+     * they are in cache, for the same bits as single steps (core/ENGINE.md). */
+    int sweep_steps;
 } GrRunOptions;
 
 /* The CPUs this process may run on (its affinity mask): what pin_threads
@@ -220,6 +224,12 @@ void gr_sim_pipe_seconds(const GrSim *sim, double out[GR_PIPE_COUNT]);
 /* Bytes the engine holds for grains, neighbour list, contact histories and
  * scratch (not the scene, nor output buffers). */
 size_t gr_sim_memory_bytes(const GrSim *sim);
+/* Sweeps run (of several steps each), and sweeps that found afterwards a grain past the
+ * neighbour list's reach (skin/2 from where the list was built: the margin
+ * taken before the sweep was not enough; the run then goes on one step at a
+ * time). Overruns should stay 0; a scene where they do not should say so. */
+long gr_sim_sweep_count(const GrSim *sim);
+long gr_sim_sweep_overruns(const GrSim *sim);
 /* Vertical force of grains on a wall (N) in the last force pass. */
 double gr_sim_wall_force_z(const GrSim *sim, int wall);
 /* Total force vector on a wall. */

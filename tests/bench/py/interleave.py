@@ -18,7 +18,11 @@ measured here.
   turn, beside the 300,000-grain one, also one step per turn: every copy's
   step then finds its records evicted by the others' steps, as the large
   packing's step does, so a copy costs what the large packing costs if the
-  difference between sizes is where the data comes from and not the work."""
+  difference between sizes is where the data comes from and not the work.
+- sweeps: each of the timing scene (2 threads) and the 20,000- and
+  300,000-grain packings (1 thread, CPU 0) one step at a time (`/1`) and in
+  the engine's default sweeps, in one process: what the sweeps buy, and that
+  both end in the same state."""
 import json
 import os
 import statistics
@@ -197,6 +201,31 @@ def copies(scenes, exe, d):
     return res
 
 
+def sweeps(scenes, timing_scene, exe, d):
+    """Single steps against the default sweeps, per scene, in one process."""
+    cases = [("timing scene, 2 threads", timing_scene, "2", BURST)]
+    for n in (20000, 300000):
+        if n in scenes:
+            cases.append(("%d grains, 1 thread" % n, scenes[n], "1@0", SIZE_BURST))
+    out = []
+    for k, (label, scene, threads, burst) in enumerate(cases):
+        specs = ["%s:%s/1" % (scene, threads), "%s:%s" % (scene, threads)]
+        bursts, states = probe(exe, specs, burst, SIZE_THREAD_TOTAL,
+                               os.path.join(d, "sweeps_%d.jsonl" % k))
+        (single, swept), rounds = speeds(bursts, 2)
+        out.append({
+            "case": label, "single": single, "swept": swept,
+            "gain_rounds": quartiles([r[1] / r[0] for r in rounds]),
+            "sweeps": [s.get("sweeps") for s in states],
+            "overruns": [s.get("sweep_overruns") for s in states],
+            "same_bits": len({s["state_hash"] for s in states}) == 1
+                         and len({s["step"] for s in states}) == 1,
+        })
+        print("interleaved sweeps, %s: single steps %.3g, sweeps %.3g (%.2fx)"
+              % (label, single, swept, swept / single))
+    return out
+
+
 def remove_scenes(scenes):
     for path in scenes.values():
         for f in (path, path + ".grains.h5"):
@@ -225,6 +254,7 @@ def run(args, cli, timing_scene):
         res["sizes"] = sizes(scenes, exe, d)
         res["threads_by_size"] = threads_by_size(scenes, exe, d)
         res["copies"] = copies(scenes, exe, d)
+        res["sweeps"] = sweeps(scenes, timing_scene, exe, d)
     finally:
         remove_scenes(scenes)
     save(args.out, "interleave", res)

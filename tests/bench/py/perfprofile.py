@@ -103,6 +103,11 @@ WHAT = {
     "run_block_variant": "force pass: contact test over the list's pairs, gather, scatter, "
                          "wall contacts",
     "gr_forces": "force pass: the reductions over slabs and walls",
+    "gr_slab_forces": "a sweep's force operations: contact test over a slab's pairs, gather, "
+                      "scatter, wall contacts",
+    "run_block": "a sweep's scheduling of its operations",
+    "gr_kick_drift": "a sweep's kicks and drift (or a single step's)",
+    "gr_sweep": "a sweep: its operations, run in one thread",
     "forces": "force pass: contact test over the list's pairs, gather, scatter, wall contacts",
     "place_carries": "neighbour rebuild: finding each carried history's new pair",
     "move_carries": "neighbour rebuild: moving the carried histories into place",

@@ -661,6 +661,30 @@ def interleave_section(w, I):
         w.append("")
     copies_section(w, I.get("copies") or {}, sz)
     threads_by_size_section(w, I.get("threads_by_size") or {}, th)
+    sweeps_section(w, I.get("sweeps") or [])
+
+
+def sweeps_section(w, S):
+    """Single steps against sweeps of several steps, in one process."""
+    if not S:
+        return
+    w.append("### Sweeps against single steps\n")
+    w.append("Each scene one step at a time (`/1`) and in the engine's default sweeps of up to 4 "
+             "steps (core/ENGINE.md), taking turns in one process; the gain is the speed ratio, "
+             "over the whole run and round by round (quartiles). Both must end in the same "
+             "state:\n")
+    w.append("| scene | single steps (p-steps/s) | sweeps (p-steps/s) | gain (quartiles) | sweeps "
+             "run | overruns | same bits |")
+    w.append("|---|---|---|---|---|---|---|")
+    for r in S:
+        q = r.get("gain_rounds")
+        w.append("| %s | %s | %s | %s | %s | %s | %s |" % (
+            r["case"], f(r["single"]), f(r["swept"]),
+            _with_quartiles(r["swept"] / r["single"], q, "%.2f") if q
+            else f(r["swept"] / r["single"], "%.2f"),
+            f((r.get("sweeps") or [None, None])[1]), f((r.get("overruns") or [None, None])[1]),
+            "yes" if r.get("same_bits") else "**no**"))
+    w.append("")
 
 
 def copies_section(w, C, sz):
@@ -797,16 +821,19 @@ def profile_section(w, P, G, L):
                                              f(ratio(sum(t2.values()), sum(t1.values())), "%.2f")))
         w.append("")
         law = ratio(t2.get("chunk_rot_mono"), t1.get("chunk_rot_mono"))
-        fp = ratio(t2.get("run_block_variant"), t1.get("run_block_variant"))
-        kk = ratio(t2.get("gr_integrate_first"), t1.get("gr_integrate_first"))
+        # the force and kick functions: a sweep's per-slab ones, or a single step's passes
+        fk = "gr_slab_forces" if "gr_slab_forces" in t1 else "run_block_variant"
+        kf = "gr_kick_drift" if "gr_kick_drift" in t1 else "gr_integrate_first"
+        fp = ratio(t2.get(fk), t1.get(fk))
+        kk = ratio(t2.get(kf), t1.get(kf))
         omp = t2.get("OpenMP runtime (threads waiting at joins)", 0.0)
         extra = sum(t2.values()) - sum(t1.values())
         slower = sum(max(0.0, t2.get(k, 0.0) - t1.get(k, 0.0)) for k in names
                      if not k.startswith("OpenMP"))
         w.append("What keeps 2 threads from twice the speed of 1: on 2 threads the run takes %s "
                  "thread-seconds more than on 1. %s of them are the threads waiting at the joins "
-                 "(one thread done with its share while the other finishes: the integration and "
-                 "the force pass each end in a join at every step, a step takes about 0.5 ms on "
+                 "(one thread done with its share while the other finishes: a sweep of up to 4 "
+                 "steps ends in one join, a single step in two, a step takes about 0.5 ms on "
                  "2 threads, and the rebuild's serial steps leave the other thread idle). "
                  "Most of the other %s are the passes that walk the grains' records and the "
                  "pair list running slower per thread (the force pass's contact test, gather "

@@ -1,0 +1,477 @@
+/* Several steps in one sweep over the slabs.
+ *
+ * A plain step walks every grain's records twice, the kicks and drift, then
+ * the force pass; once a packing outgrows the cache, both bring them from
+ * memory at every step. A sweep of k steps runs step t + 1 on a slab as soon
+ * as step t is done with the slabs around it, so a slab's records, its pairs
+ * and its histories serve k steps while they are in cache.
+ *
+ * The operations of step t (0 .. k-1 within the sweep) on slab s:
+ *   I(t,s)  the kicks and drift of slab s's grains (gr_kick_drift): after
+ *           step t-1's forces on them are final, P(t-1,s-1) and P(t-1,s);
+ *   P(t,s)  slab s's pairs and wall contacts (gr_slab_forces): after I(t,s)
+ *           and I(t,s+1) (positions at t, forces cleared); an odd slab also
+ *           after P(t,s-1) and P(t,s+1), the order gr_forces keeps.
+ * These are gr_step's operations with the orders of its sums, so k steps in a
+ * sweep give the bits of k plain steps, as long as the plain steps would not
+ * have rebuilt the neighbour list within them. That is decided before the
+ * sweep, from the largest displacement since the rebuild and the largest
+ * speed, with a margin of twice that speed; the drift measures every
+ * displacement as it goes, and a sweep that went past the list's reach after
+ * all (an overrun: no grain may move more than skin/2 before a rebuild) is
+ * counted (gr_sim_sweep_overruns) and the run goes on in single steps.
+ *
+ * The piston, when there is one, is an operation of its own at each step:
+ * Q(t) gives it step t-1's second half kick and step t's first and its drift,
+ * from its force summed over its wall hits once P(t-1,s) ran for every slab s
+ * holding one, and those slabs' P(t,s) wait for it. Its hits must all lie in
+ * one block's slabs (they lie in the top one or two); else single steps.
+ *
+ * Threads: one block of slabs or two (GrNeigh.own). The first block runs its
+ * steps from the bottom up, the second from the top down, so the two meet at
+ * their cut at the end of each step, where the only operations that need the
+ * other block are; each waits there on the other's flags (one release store
+ * per operation, no barrier, no atomics in the loops). Each thread runs the
+ * operation of its most lagging step that is ready, else of the next, so the
+ * slabs in hand at once stay few. More blocks: single steps. */
+#include <math.h>
+#include <sched.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <omp.h>
+
+#include "sim_internal.h"
+
+enum { OP_I = 0, OP_P = 1 };
+
+typedef struct SlabFlags {
+    _Atomic long done[GR_SWEEP_MAX][2]; /* the sweep's number once I, P of step t ran */
+} SlabFlags;
+
+typedef struct GrSweep {
+    long epoch;
+    /* the piston: the slabs holding its wall hits, the block that moves it,
+     * per step whether Q(t) ran, its displacement from the rebuild's place
+     * after it, whether its state stayed finite */
+    int pslab0, pslab1, powner;
+    _Atomic long pdone[GR_SWEEP_MAX];
+    double pdisp[GR_SWEEP_MAX];
+    int pbad[GR_SWEEP_MAX];
+    double ptime[GR_SWEEP_MAX + 1];   /* the clock at the start of each step */
+    SlabFlags *flags;                 /* GR_MAX_SLABS */
+    int rows;                         /* steps the two below have room for */
+    GrSlabStat (*stat)[GR_MAX_SLABS]; /* [step][slab] */
+    GrDrift (*drift)[GR_MAX_SLABS];   /* [step][slab] */
+    int16_t *seq[2];                  /* per block: its ops of one step, slab * 2 + op */
+    int nseq[2];
+    long seq_rebuild;  /* the rebuild the sequences were made for */
+    double op_s[2][2]; /* per block: seconds in I and P ops */
+} GrSweep;
+
+static GrSweep *sweep_get(GrSim *sim)
+{
+    if (sim->sweep)
+        return sim->sweep;
+    GrSweep *w = calloc(1, sizeof *w);
+    if (!w)
+        return NULL;
+    w->rows = sim->sweep_steps;
+    w->flags = calloc(GR_MAX_SLABS, sizeof *w->flags);
+    w->stat = calloc((size_t)w->rows, sizeof *w->stat);
+    w->drift = calloc((size_t)w->rows, sizeof *w->drift);
+    w->seq[0] = malloc(2 * GR_MAX_SLABS * sizeof *w->seq[0]);
+    w->seq[1] = malloc(2 * GR_MAX_SLABS * sizeof *w->seq[1]);
+    w->seq_rebuild = -1;
+    sim->sweep = w;
+    if (!w->flags || !w->stat || !w->drift || !w->seq[0] || !w->seq[1]) {
+        gr_sweep_free(sim);
+        return NULL;
+    }
+    return w;
+}
+
+void gr_sweep_free(GrSim *sim)
+{
+    GrSweep *w = sim->sweep;
+    if (!w)
+        return;
+    free(w->flags);
+    free(w->stat);
+    free(w->drift);
+    free(w->seq[0]);
+    free(w->seq[1]);
+    free(w);
+    sim->sweep = NULL;
+}
+
+size_t gr_sweep_bytes(const GrSim *sim)
+{
+    if (!sim->sweep)
+        return 0;
+    const GrSweep *w = sim->sweep;
+    return sizeof(GrSweep) + GR_MAX_SLABS * sizeof(SlabFlags) +
+           (size_t)w->rows * GR_MAX_SLABS * (sizeof(GrSlabStat) + sizeof(GrDrift)) +
+           4 * GR_MAX_SLABS * sizeof(int16_t);
+}
+
+/* One step's operations of the block [k0, k1), upwards or downwards: each I
+ * in slab order, each P as soon as the operations of its own block it needs
+ * are listed (those of the other block are waited for when it runs). */
+static int make_sequence(int16_t *seq, int k0, int k1, int down)
+{
+    int n = 0;
+    unsigned char hasI[GR_MAX_SLABS + 1] = {0}, hasP[GR_MAX_SLABS + 1] = {0};
+    const int nk = k1 - k0;
+    for (int c = 0; c < nk; c++) {
+        const int s = down ? k1 - 1 - c : k0 + c;
+        seq[n++] = (int16_t)(2 * s + OP_I);
+        hasI[s - k0] = 1;
+        /* the P operations this I can complete are those of the slabs within
+         * two of it */
+        for (int progress = 1; progress;) {
+            progress = 0;
+            for (int d = c - 3 > 0 ? c - 3 : 0; d < nk && d <= c + 1; d++) {
+                const int q = down ? k1 - 1 - d : k0 + d;
+                if (hasP[q - k0] || !hasI[q - k0])
+                    continue;
+                const int in_next = q + 1 < k1;
+                if (in_next && !hasI[q + 1 - k0])
+                    continue;
+                if (q & 1) {
+                    if (q - 1 >= k0 && !hasP[q - 1 - k0])
+                        continue;
+                    if (in_next && !hasP[q + 1 - k0])
+                        continue;
+                }
+                seq[n++] = (int16_t)(2 * q + OP_P);
+                hasP[q - k0] = 1;
+                progress = 1;
+            }
+        }
+    }
+    /* (none left, by the window's reasoning; listed last if any were) */
+    for (int d = 0; d < nk; d++) {
+        const int q = down ? k1 - 1 - d : k0 + d;
+        if (!hasP[q - k0]) {
+            seq[n++] = (int16_t)(2 * q + OP_P);
+            hasP[q - k0] = 1;
+        }
+    }
+    return n;
+}
+
+static inline int done(const GrSweep *w, int t, int op, int s, long epoch)
+{
+    return atomic_load_explicit(&w->flags[s].done[t][op], memory_order_acquire) == epoch;
+}
+
+/* The slab whose hits hold hit h (slab_hit_start is ascending). */
+static int slab_of_hit(const GrNeigh *nb, long h)
+{
+    int lo = 0, hi = nb->nslab - 1;
+    while (lo < hi) {
+        const int mid = (lo + hi + 1) / 2;
+        if (nb->slab_hit_start[mid] <= h)
+            lo = mid;
+        else
+            hi = mid - 1;
+    }
+    return lo;
+}
+
+/* The piston's force: its wall hits' in hit order, as gr_forces sums them. */
+static double piston_force(const GrSim *sim)
+{
+    const GrNeigh *nb = &sim->nb;
+    double f = 0.0;
+    for (long h = nb->slab_hit_start[sim->sweep->pslab0];
+         h < nb->slab_hit_start[sim->sweep->pslab1 + 1]; h++)
+        if (nb->hits[h].wall == sim->piston.wall)
+            f += nb->hits[h].f[2];
+    return f;
+}
+
+/* Q(t): the piston's kicks and drift, as gr_integrate_second (step t-1) and
+ * gr_integrate_first (step t) move it. */
+static void piston_op(GrSim *sim, GrSweep *w, int t)
+{
+    GrPiston *pp = &sim->piston;
+    const double h = 0.5 * sim->dt, gz = sim->gravity[2];
+    if (t > 0) {
+        pp->f = piston_force(sim);
+        pp->v += h * (pp->f / pp->mass + gz * gr_piston_weight_factor(sim, w->ptime[t]));
+        w->pbad[t - 1] = !isfinite(pp->v) || !isfinite(pp->z);
+    }
+    pp->v += h * (pp->f / pp->mass + gz * gr_piston_weight_factor(sim, w->ptime[t]));
+    pp->z += sim->dt * pp->v;
+    w->pdisp[t] = fabs(pp->z - pp->z_ref);
+}
+
+static inline int piston_slab(const GrSweep *w, int s)
+{
+    return w->pslab0 <= s && s <= w->pslab1;
+}
+
+static inline int ready(const GrSweep *w, int t, int op, int s, int ns, long epoch)
+{
+    if (op == OP_I)
+        return t == 0 ||
+               (done(w, t - 1, OP_P, s, epoch) && (s == 0 || done(w, t - 1, OP_P, s - 1, epoch)));
+    const int top = s + 1 >= ns;
+    if (!done(w, t, OP_I, s, epoch) || (!top && !done(w, t, OP_I, s + 1, epoch)))
+        return 0;
+    if (piston_slab(w, s) && atomic_load_explicit(&w->pdone[t], memory_order_acquire) != epoch)
+        return 0;
+    if (s & 1)
+        return done(w, t, OP_P, s - 1, epoch) && (top || done(w, t, OP_P, s + 1, epoch));
+    return 1;
+}
+
+static inline void cpu_relax(void)
+{
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+}
+
+/* Block b's operations of all k steps. */
+static void run_block(GrSim *sim, GrSweep *w, int b, int k, long epoch)
+{
+    GrNeigh *nb = &sim->nb;
+    const int ns = nb->nslab;
+    const int16_t *seq = w->seq[b];
+    const int n = w->nseq[b];
+    GrContactRef *cont = nb->cont[b];
+    int next[GR_SWEEP_MAX] = {0};
+    int left = k * n;
+    double ti = 0.0, tp = 0.0;
+    for (int spins = 0; left > 0;) {
+        int ran = 0;
+        for (int t = k - 1; t >= 0; t--) {
+            if (next[t] == n)
+                continue;
+            const int s = seq[next[t]] >> 1, op = seq[next[t]] & 1;
+            if (op == OP_P && piston_slab(w, s) && b == w->powner &&
+                atomic_load_explicit(&w->pdone[t], memory_order_relaxed) != epoch) {
+                /* the piston first, once step t-1 is done with its slabs */
+                int can = 1;
+                for (int q = w->pslab0; t > 0 && q <= w->pslab1 && can; q++)
+                    can = done(w, t - 1, OP_P, q, epoch);
+                if (!can)
+                    continue;
+                piston_op(sim, w, t);
+                atomic_store_explicit(&w->pdone[t], epoch, memory_order_release);
+            }
+            if (!ready(w, t, op, s, ns, epoch))
+                continue;
+            const double t0 = gr_wall_seconds();
+            if (op == OP_I) {
+                const int pending = t > 0 ? 1 : sim->kick_pending;
+                gr_kick_drift(sim, nb->slab_start[s], nb->slab_start[s + 1], pending,
+                              &w->drift[t][s]);
+                ti += gr_wall_seconds() - t0;
+            } else {
+                gr_slab_forces(sim, s, 0, &w->stat[t][s], cont);
+                tp += gr_wall_seconds() - t0;
+            }
+            atomic_store_explicit(&w->flags[s].done[t][op], epoch, memory_order_release);
+            next[t]++;
+            left--;
+            ran = 1;
+            break;
+        }
+        if (ran) {
+            spins = 0;
+        } else if (++spins < 4096) {
+            cpu_relax();
+        } else {
+            /* with more threads than free cores the other block may be
+             * waiting for this one's core */
+            sched_yield();
+        }
+    }
+    w->op_s[b][OP_I] = ti;
+    w->op_s[b][OP_P] = tp;
+}
+
+/* Whether k steps can go without a rebuild. The largest displacement since
+ * the last one grows by dt |v| per step; the largest speed is taken to grow
+ * from the last drift's v as it grew over the last step (dv, at least
+ * gravity's dt g), and the displacement so forecast is doubled:
+ * 2 dt (k v + dv k (k + 1) / 2). Grains starting from overlaps, which speed
+ * up by about the same dv at every step, stay within it. */
+static int within_reach(const GrSim *sim, int k)
+{
+    if (!isfinite(sim->last_v2) || !isfinite(sim->prev_v2))
+        return 0;
+    const double g = sqrt(sim->gravity[0] * sim->gravity[0] + sim->gravity[1] * sim->gravity[1] +
+                          sim->gravity[2] * sim->gravity[2]);
+    const double dt = sim->dt, v = sqrt(sim->last_v2);
+    const double dv = fmax(v - sqrt(sim->prev_v2), 0.0) + g * dt;
+    const double reach = 2.0 * dt * (k * v + dv * 0.5 * k * (k + 1));
+    if (sqrt(sim->last_d2) + reach > 0.5 * sim->skin)
+        return 0;
+    const GrPiston *pp = &sim->piston;
+    if (!pp->active)
+        return 1;
+    /* the piston: its acceleration is known, (f/m + g), taken twice over */
+    const double pv = fabs(pp->v), pa = 2.0 * (fabs(pp->f) / pp->mass + g);
+    const double preach = 2.0 * dt * (k * pv + pa * dt * 0.5 * k * (k + 1));
+    return fabs(pp->z - pp->z_ref) + preach <= 0.5 * sim->skin;
+}
+
+/* After the sweep, step by step as gr_step does: the drift's checks and
+ * exits, the force pass's checks, the clock. */
+static GrStatus account(GrSim *sim, GrSweep *w, int k, GrError *err)
+{
+    const GrNeigh *nb = &sim->nb;
+    const int ns = nb->nslab;
+    const double half2 = 0.25 * sim->skin * sim->skin;
+    int overrun = 0;
+    for (int t = 0; t < k; t++) {
+        double dmax = 0.0, vmax = 0.0;
+        long exits = 0, esc = 0;
+        int bad = 0;
+        for (int s = 0; s < ns; s++) {
+            const GrDrift *a = &w->drift[t][s];
+            dmax = a->dmax > dmax ? a->dmax : dmax;
+            vmax = a->vmax > vmax ? a->vmax : vmax;
+            exits += a->exits;
+            esc = a->esc > esc ? a->esc : esc;
+            bad |= a->bad;
+        }
+        if (bad)
+            return gr_nonfinite_error(sim, err);
+        sim->last_d2 = dmax;
+        sim->prev_v2 = sim->last_v2;
+        sim->last_v2 = vmax;
+        const double t_new = sim->run.time + sim->dt;
+        for (long e = 0; e < exits && sim->nexits < sim->exits_cap; e++)
+            sim->exit_time[sim->nexits++] = t_new;
+        if (exits) {
+            sim->run.discharged += exits;
+            sim->run.last_exit_time = t_new;
+        }
+        if (esc > 0)
+            return gr_escape_error(sim, esc - 1, err);
+        overrun |= dmax > half2;
+        if (sim->piston.active)
+            overrun |= w->pdisp[t] > 0.5 * sim->skin;
+        double maxov = 0.0;
+        long maxg = -1, ncont = 0;
+        for (int s = 0; s < ns; s++) {
+            const GrSlabStat *st = &w->stat[t][s];
+            if (st->max_overlap > maxov) {
+                maxov = st->max_overlap;
+                maxg = st->max_grain;
+            }
+            ncont += st->contacts;
+            sim->pipe_s[GR_PIPE_WALLS] += st->wall_s;
+        }
+        sim->max_overlap = maxov;
+        sim->max_overlap_grain = maxg;
+        sim->contacts = ncont;
+        if (maxov > sim->overlap_limit)
+            return gr_overlap_error(sim, err);
+        if (maxov > sim->run.max_overlap_acc)
+            sim->run.max_overlap_acc = maxov;
+        if (sim->piston.active && t + 1 < k && w->pbad[t])
+            return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
+                                "stage %s, step %ld, t = %.9g s: the piston's state is not finite",
+                                gr_stage_label(sim), sim->run.step + 1, sim->run.time + sim->dt);
+        sim->run.step++;
+        sim->run.time += sim->dt;
+    }
+    if (overrun) {
+        sim->sweep_overruns++;
+        sim->sweep_off = 1;
+    }
+    /* the walls' forces of the last step, summed as gr_forces sums them */
+    memset(sim->wall_force, 0, sizeof sim->wall_force);
+    for (long h = 0; h < nb->nhits; h++) {
+        const GrWallHit *hit = &nb->hits[h];
+        sim->wall_force[hit->wall][0] += hit->f[0];
+        sim->wall_force[hit->wall][1] += hit->f[1];
+        sim->wall_force[hit->wall][2] += hit->f[2];
+    }
+    sim->kick_pending = 1;
+    GrPiston *pp = &sim->piston;
+    if (pp->active) {
+        /* the last step's second half kick, as gr_integrate_second gives it
+         * (the clock is at the step's end already) */
+        pp->f = sim->wall_force[pp->wall][2];
+        pp->v += 0.5 * sim->dt *
+                 (pp->f / pp->mass + sim->gravity[2] * gr_piston_weight_factor(sim, sim->run.time));
+        if (!isfinite(pp->v) || !isfinite(pp->z))
+            return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
+                                "stage %s, step %ld, t = %.9g s: the piston's state is not finite",
+                                gr_stage_label(sim), sim->run.step, sim->run.time);
+    }
+    return GR_OK;
+}
+
+GrStatus gr_sweep(GrSim *sim, int k, int *ran, GrError *err)
+{
+    GrNeigh *nb = &sim->nb;
+    const int nt = gr_owners(nb);
+    GrSweep *w = NULL;
+    if (k > sim->sweep_steps)
+        k = sim->sweep_steps;
+    if (k < 2 || sim->sweep_steps < 2 || sim->sweep_off || sim->force_rebuild || sim->want_virial ||
+        nt > 2 || nb->nslab < 2 || !within_reach(sim, k) || !(w = sweep_get(sim))) {
+        *ran = 1;
+        return gr_step(sim, err);
+    }
+    const int c = nt == 2 ? nb->own[1] : nb->nslab;
+    if (w->seq_rebuild != nb->rebuilds) {
+        w->nseq[0] = make_sequence(w->seq[0], 0, c, 0);
+        w->nseq[1] = nt == 2 ? make_sequence(w->seq[1], c, nb->nslab, 1) : 0;
+        w->seq_rebuild = nb->rebuilds;
+    }
+    /* the slabs holding the piston's hits (none near it: the top one) */
+    w->pslab0 = nb->nslab;
+    w->pslab1 = -1;
+    if (sim->piston.active) {
+        for (long h = 0; h < nb->nhits; h++)
+            if (nb->hits[h].wall == sim->piston.wall) {
+                const int q = slab_of_hit(nb, h);
+                w->pslab0 = q < w->pslab0 ? q : w->pslab0;
+                w->pslab1 = q > w->pslab1 ? q : w->pslab1;
+            }
+        if (w->pslab1 < 0)
+            w->pslab0 = w->pslab1 = nb->nslab - 1;
+    }
+    w->powner = w->pslab1 >= c ? 1 : 0;
+    if (sim->piston.active && (w->pslab0 < c) != (w->pslab1 < c)) {
+        *ran = 1; /* its hits in both blocks */
+        return gr_step(sim, err);
+    }
+    w->ptime[0] = sim->run.time;
+    for (int t = 0; t < k; t++)
+        w->ptime[t + 1] = w->ptime[t] + sim->dt; /* as the clock adds it */
+    const long epoch = ++w->epoch;
+    const double t0 = gr_wall_seconds();
+    double *busy = nb->busy;
+#pragma omp parallel num_threads(nt) if (nt > 1)
+    {
+        const int b = omp_get_thread_num();
+        const double tb = omp_get_wtime();
+        run_block(sim, w, b, k, epoch);
+        if (nt > 1)
+            busy[b] += omp_get_wtime() - tb;
+    }
+    if (nt > 1)
+        nb->busy_steps += k;
+    /* the sweep's wall time, split between the parts as the first block's
+     * operations took it */
+    const double wall = gr_wall_seconds() - t0;
+    const double oi = w->op_s[0][OP_I], op = w->op_s[0][OP_P];
+    const double fi = oi + op > 0.0 ? oi / (oi + op) : 0.0;
+    sim->pipe_s[GR_PIPE_INTEGRATE] += wall * fi;
+    sim->pipe_s[GR_PIPE_FORCES] += wall * (1.0 - fi);
+    sim->sweeps++;
+    *ran = k;
+    return account(sim, w, k, err);
+}
