@@ -457,10 +457,11 @@ GrStatus gr_sweep(GrSim *sim, int k, int *ran, GrError *err)
 #pragma omp parallel num_threads(nt) if (nt > 1)
     {
         const int b = omp_get_thread_num();
-        const double tb = omp_get_wtime();
         run_block(sim, w, b, k, epoch);
+        /* the block's speed from its operations' time alone: the waits at
+         * the cut are the other block's lateness, not this one's work */
         if (nt > 1)
-            busy[b] += omp_get_wtime() - tb;
+            busy[b] += w->op_s[b][OP_I] + w->op_s[b][OP_P];
     }
     if (nt > 1)
         nb->busy_steps += k;
