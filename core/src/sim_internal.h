@@ -46,7 +46,7 @@ typedef struct GrPairCoef {
 #define GR_MAX_SLABS 512
 /* At most this many steps in one sweep (sweep.c), and the default. */
 #define GR_SWEEP_MAX 8
-#define GR_SWEEP_DEFAULT 4
+#define GR_SWEEP_DEFAULT 6
 
 typedef struct GrStore {
     long n, cap;

@@ -669,7 +669,7 @@ def sweeps_section(w, S):
     if not S:
         return
     w.append("### Sweeps against single steps\n")
-    w.append("Each scene one step at a time (`/1`) and in the engine's default sweeps of up to 4 "
+    w.append("Each scene one step at a time (`/1`) and in the engine's default sweeps of up to 6 "
              "steps (core/ENGINE.md), taking turns in one process; the gain is the speed ratio, "
              "over the whole run and round by round (quartiles). Both must end in the same "
              "state:\n")
@@ -832,7 +832,7 @@ def profile_section(w, P, G, L):
                      if not k.startswith("OpenMP"))
         w.append("What keeps 2 threads from twice the speed of 1: on 2 threads the run takes %s "
                  "thread-seconds more than on 1. %s of them are the threads waiting at the joins "
-                 "(one thread done with its share while the other finishes: a sweep of up to 4 "
+                 "(one thread done with its share while the other finishes: a sweep of up to 6 "
                  "steps ends in one join, a single step in two, a step takes about 0.5 ms on "
                  "2 threads, and the rebuild's serial steps leave the other thread idle). "
                  "Most of the other %s are the passes that walk the grains' records and the "
