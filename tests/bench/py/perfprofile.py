@@ -107,7 +107,8 @@ WHAT = {
                       "scatter, wall contacts",
     "run_block": "a sweep's scheduling of its operations",
     "gr_kick_drift": "a sweep's kicks and drift (or a single step's)",
-    "gr_sweep": "a sweep: its operations, run in one thread",
+    "gr_sweep": "a sweep's scheduling of its operations, and its threads waiting on each "
+                "other at the cut",
     "forces": "force pass: contact test over the list's pairs, gather, scatter, wall contacts",
     "place_carries": "neighbour rebuild: finding each carried history's new pair",
     "move_carries": "neighbour rebuild: moving the carried histories into place",

@@ -439,18 +439,26 @@ def work_section(w, W, S):
 
     def mb(n):
         return granary_1(S, n).get("engine_mb")
+    ll = b.get("ll_misses")
+    # about 7.5 lines per particle-step is every line of the records and the
+    # list once per pass (single steps); sweeps fetch them once per sweep
+    how = ("about every line of its grains' records and of its pairs' list and histories, once "
+           "per pass" if ll is not None and ll > 3 else
+           "its grains' records, pairs and histories once per sweep of several steps, where "
+           "single steps fetched about 7.5 lines, every line once per pass")
     w.append("From %s to %s grains the instructions per particle-step change by %s and the data "
              "references by %s: the engine does the same work per particle-step at every size "
              "(no part of it grows with N). What grows is where the data comes from. At %s "
              "grains (a working set of %s MB) each particle-step fetches %s lines from memory, "
-             "about every line of its grains' records and of its pairs' list and histories, once "
-             "per pass, where the smaller packings fetch none; the time per particle-step follows "
-             "those fetches, not the work. Between the two, a working set near the cache's size "
-             "(%s grains, %s MB) fits the simulated cache but only partly the real one, which "
-             "this machine shares with its neighbours: its time has begun to rise.\n" % (
+             "%s, where the smaller packings fetch none. Between the two, a working set near the "
+             "cache's size (%s grains, %s MB) fits the simulated cache but only partly the real "
+             "one, which this machine shares with its neighbours: its time has begun to rise. "
+             "The last column comes from separate runs, on this machine as noisy as the runs "
+             "above; the cost against size in one process is under \"Ratios measured side by "
+             "side in one process\".\n" % (
                  ks[0], ks[-1], f(100 * (b["instructions"] / a["instructions"] - 1), "%+.1f%%"),
                  f(100 * (b["data_refs"] / a["data_refs"] - 1), "%+.1f%%"), ks[-1],
-                 f(mb(ks[-1]), "%.0f"), f(b.get("ll_misses"), "%.1f"), ks[-2] if len(ks) > 2 else "-",
+                 f(mb(ks[-1]), "%.0f"), f(ll, "%.1f"), how, ks[-2] if len(ks) > 2 else "-",
                  f(mb(ks[-2]) if len(ks) > 2 else None, "%.0f")))
 
 
@@ -706,7 +714,7 @@ def copies_section(w, C, sz):
                  nc, nc, C["rounds"], f(C["copy_speed"]), f(C["large_speed"]),
                  f(C["large_speed"] / C["copy_speed"], "%.2f"),
                  " to ".join(f(x, "%.2f") for x in C["large_over_copy_rounds"][::2]),
-                 f((last.get("speeds") or {}).get("20000")))
+                 f((last.get("speeds") or {}).get("20000"))))
     r = C["large_speed"] / C["copy_speed"]
     if 0.9 <= r <= 1.1:
         text += (" A step of the small packing whose data has left the cache costs what a step "
@@ -827,15 +835,17 @@ def profile_section(w, P, G, L):
         fp = ratio(t2.get(fk), t1.get(fk))
         kk = ratio(t2.get(kf), t1.get(kf))
         omp = t2.get("OpenMP runtime (threads waiting at joins)", 0.0)
+        cut = t2.get("gr_sweep", 0.0) - t1.get("gr_sweep", 0.0)  # the sweeps' waits at the cut
         extra = sum(t2.values()) - sum(t1.values())
         slower = sum(max(0.0, t2.get(k, 0.0) - t1.get(k, 0.0)) for k in names
-                     if not k.startswith("OpenMP"))
+                     if not k.startswith("OpenMP") and k != "gr_sweep")
         w.append("What keeps 2 threads from twice the speed of 1: on 2 threads the run takes %s "
                  "thread-seconds more than on 1. %s of them are the threads waiting at the joins "
                  "(one thread done with its share while the other finishes: a sweep of up to 6 "
                  "steps ends in one join, a single step in two, a step takes about 0.5 ms on "
-                 "2 threads, and the rebuild's serial steps leave the other thread idle). "
-                 "Most of the other %s are the passes that walk the grains' records and the "
+                 "2 threads, and the rebuild's serial steps leave the other thread idle), %s "
+                 "waiting inside the sweeps for the other block's operations at the cut. "
+                 "Of the other %s, most are the passes that walk the grains' records and the "
                  "pair list running slower per thread (the force pass's contact test, gather "
                  "and scatter %sx, the kicks and drift %sx), while the contact law, arithmetic "
                  "on data in cache, takes %sx: each thread's share of the records and the list "
@@ -845,7 +855,7 @@ def profile_section(w, P, G, L):
                  "even between rebuilds evened the totals and left the waiting as it was) but each "
                  "pass's own noise on this shared machine, a few percent of a pass either way, and "
                  "now and then a millisecond when a core is taken away (tests/bench/CHANGES.md).\n"
-                 % (f(extra, "%.2f"), f(omp, "%.2f"), f(slower, "%.2f"),
+                 % (f(extra, "%.2f"), f(omp, "%.2f"), f(cut, "%.2f"), f(slower, "%.2f"),
                     f(fp, "%.2f"), f(kk, "%.2f"), f(law, "%.2f")))
 
 
