@@ -13,6 +13,11 @@ foreach(src ${TEST_SOURCES})
                        ENVIRONMENT "OMP_WAIT_POLICY=passive;GRANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR};GRANARY_BINARY_DIR=${PROJECT_BINARY_DIR}")
 endforeach()
 
+# The sweep's operation lists are the engine's own, not its interface.
+if(TARGET test_unit_sweep)
+  target_include_directories(test_unit_sweep PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
+endif()
+
 # Engine tests that are quick enough to run again under the sanitizers.
 foreach(name test_physics_normal_impact test_physics_oblique_impact test_physics_incline
              test_physics_energy test_physics_sweep test_stability_cases)

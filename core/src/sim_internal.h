@@ -330,6 +330,10 @@ GrStatus gr_nonfinite_error(GrSim *sim, GrError *err);
  * blocks). The caller makes sure nothing reads the state between them. */
 GrStatus gr_sweep(GrSim *sim, int k, int *done, GrError *err);
 void gr_sweep_free(GrSim *sim);
+/* One step's operations of the block of slabs [k0, k1) in the order its
+ * thread runs them (upwards, or downwards when down), as slab * 2 + op (op 0
+ * the kicks and drift, 1 the pairs and walls); returns their number. */
+int gr_sweep_sequence(int16_t *seq, int k0, int k1, int down);
 size_t gr_sweep_bytes(const GrSim *sim);
 double gr_wall_seconds(void);
 

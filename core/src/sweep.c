@@ -119,7 +119,7 @@ size_t gr_sweep_bytes(const GrSim *sim)
 /* One step's operations of the block [k0, k1), upwards or downwards: each I
  * in slab order, each P as soon as the operations of its own block it needs
  * are listed (those of the other block are waited for when it runs). */
-static int make_sequence(int16_t *seq, int k0, int k1, int down)
+int gr_sweep_sequence(int16_t *seq, int k0, int k1, int down)
 {
     int n = 0;
     unsigned char hasI[GR_MAX_SLABS + 1] = {0}, hasP[GR_MAX_SLABS + 1] = {0};
@@ -426,8 +426,8 @@ GrStatus gr_sweep(GrSim *sim, int k, int *ran, GrError *err)
     }
     const int c = nt == 2 ? nb->own[1] : nb->nslab;
     if (w->seq_rebuild != nb->rebuilds) {
-        w->nseq[0] = make_sequence(w->seq[0], 0, c, 0);
-        w->nseq[1] = nt == 2 ? make_sequence(w->seq[1], c, nb->nslab, 1) : 0;
+        w->nseq[0] = gr_sweep_sequence(w->seq[0], 0, c, 0);
+        w->nseq[1] = nt == 2 ? gr_sweep_sequence(w->seq[1], c, nb->nslab, 1) : 0;
         w->seq_rebuild = nb->rebuilds;
     }
     /* the slabs holding the piston's hits (none near it: the top one) */
