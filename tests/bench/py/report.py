@@ -523,17 +523,25 @@ def dt_advice(w, T):
                                                    f(r["dt_over_tr"], "%.2f")) for r in bad)
     refused = ", ".join("dt %s at Y %s" % (f(r["dt"], "%.2g"), f(r["youngs"], "%.2g"))
                         for r in ref_ok)
+    # the error in Q of the softened runs, per Young's modulus
+    soft = {}
+    for r in ok:
+        if r["youngs"] != y0 and r.get("q_error") is not None:
+            soft.setdefault(r["youngs"], []).append(100 * r["q_error"])
+    softened = "; ".join("at Y = %s MPa %s to %s%%" % (
+        f(y / 1e6, "%.3g"), f(min(v), "%+.1f"), f(max(v), "%+.1f"))
+        for y, v in sorted(soft.items(), reverse=True)) or "-"
     w.append("Which settings are safe: at the paper's stiffness every run up to dt / t_R = %s kept Q "
              "within %.1f%% of the finest run; the runs at %s stopped with an error (an overlap "
              "beyond the limit at the first hard impacts of the pour) instead of writing a "
-             "result. Softening Y by s allows a dt about s^(1/2) larger and costs accuracy: Q "
-             "grows by 3 to 4%% at Y = 7 MPa and 0.7 MPa (softer grains overlap more and pack "
-             "denser), an error no smaller dt removes. The validator (`numerics.check_dt`, on by "
+             "result. Softening Y by s allows a dt about s^(1/2) larger and costs accuracy: the "
+             "error in Q is %s (softer grains overlap more and pack denser), an error no smaller "
+             "dt removes. The validator (`numerics.check_dt`, on by "
              "default) accepts dt up to min(0.65 t_R, t_c / 4), t_c the Hertz contact time at the "
              "scene's largest expected speed: of these settings it accepts %d (%s) and refuses "
              "%d that ran (%s), keeping a margin of 1.5 or more to the first failure.\n" % (
                  f(max((r["dt_over_tr"] for r in full), default=None), "%.2f"), 100 * worst,
-                 stopped or "-", len(acc),
+                 stopped or "-", softened, len(acc),
                  "none of them stopped or missed Q by more than 5%" if not acc_bad else
                  "%d of them stopped or missed Q by more than 5%%" % len(acc_bad),
                  len(ref_ok), refused or "-"))
