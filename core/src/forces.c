@@ -10,7 +10,6 @@
  * (normal forces only, no history, no torques), so a scene that needs no
  * rotation pays for none. */
 #include <math.h>
-#include <sched.h>
 #include <stdatomic.h>
 #include <string.h>
 
@@ -321,24 +320,11 @@ static inline void raise_flag(GrNeigh *nb, int cut, long epoch)
     atomic_store_explicit(&nb->cut_flag[cut].epoch, epoch, memory_order_release);
 }
 
-static inline void cpu_relax(void)
-{
-#if defined(__x86_64__) || defined(__i386__)
-    __builtin_ia32_pause();
-#endif
-}
-
-/* Spins a little, then yields: with more threads than free cores the thread
- * that raises the flag may be waiting for this one's core. */
 static inline void wait_flag(GrNeigh *nb, int cut, long epoch)
 {
     for (int spins = 0;
-         atomic_load_explicit(&nb->cut_flag[cut].epoch, memory_order_acquire) != epoch; spins++) {
-        if (spins < 4096)
-            cpu_relax();
-        else
-            sched_yield();
-    }
+         atomic_load_explicit(&nb->cut_flag[cut].epoch, memory_order_acquire) != epoch; spins++)
+        gr_spin_wait(spins);
 }
 
 static inline __attribute__((always_inline)) void run_block(GrSim *sim, int t, long epoch,
@@ -430,8 +416,13 @@ void gr_forces(GrSim *sim)
 {
     GrSlabStat st[GR_MAX_SLABS + 2];
     run_slabs(sim, st);
+    gr_slab_stats_done(sim, st);
+    gr_wall_forces_done(sim);
+}
 
-    /* reductions in slab order: deterministic */
+void gr_slab_stats_done(GrSim *sim, const GrSlabStat *st)
+{
+    /* in slab order: deterministic */
     double maxov = 0.0;
     long maxg = -1, ncont = 0;
     for (int k = 0; k < sim->nb.nslab; k++) {
@@ -445,6 +436,10 @@ void gr_forces(GrSim *sim)
     sim->max_overlap = maxov;
     sim->max_overlap_grain = maxg;
     sim->contacts = ncont;
+}
+
+void gr_wall_forces_done(GrSim *sim)
+{
     memset(sim->wall_force, 0, sizeof sim->wall_force);
     const GrNeigh *nb = &sim->nb;
     for (long h = 0; h < nb->nhits; h++) {

@@ -121,7 +121,7 @@ void gr_kick_drift(GrSim *sim, long i0, long i1, int pending, GrDrift *acc)
 }
 
 /* The error for a grain whose state is not finite after the last step. */
-GrStatus gr_nonfinite_error(GrSim *sim, GrError *err)
+static GrStatus nonfinite_error(GrSim *sim, GrError *err)
 {
     const GrStore *s = &sim->s;
     long g = -1;
@@ -135,11 +135,51 @@ GrStatus gr_nonfinite_error(GrSim *sim, GrError *err)
                         g >= 0 ? (long long)s->id[g] : -1LL);
 }
 
+GrStatus gr_drift_done(GrSim *sim, const GrDrift *parts, int n, GrDrift *tot, GrError *err)
+{
+    GrDrift a = {0};
+    for (int k = 0; k < n; k++) {
+        a.dmax = parts[k].dmax > a.dmax ? parts[k].dmax : a.dmax;
+        a.vmax = parts[k].vmax > a.vmax ? parts[k].vmax : a.vmax;
+        a.exits += parts[k].exits;
+        a.esc = parts[k].esc > a.esc ? parts[k].esc : a.esc;
+        a.bad |= parts[k].bad;
+    }
+    *tot = a;
+    if (a.bad)
+        return nonfinite_error(sim, err);
+    sim->last_d2 = a.dmax;
+    sim->prev_v2 = isfinite(sim->last_v2) ? sim->last_v2 : a.vmax;
+    sim->last_v2 = a.vmax;
+    const double t_new = sim->run.time + sim->dt;
+    for (long k = 0; k < a.exits && sim->nexits < sim->exits_cap; k++)
+        sim->exit_time[sim->nexits++] = t_new;
+    if (a.exits) {
+        sim->run.discharged += a.exits;
+        sim->run.last_exit_time = t_new;
+    }
+    return GR_OK;
+}
+
+void gr_piston_kick(GrSim *sim, double t)
+{
+    GrPiston *pp = &sim->piston;
+    pp->v += 0.5 * sim->dt * (pp->f / pp->mass + sim->gravity[2] * gr_piston_weight_factor(sim, t));
+}
+
+GrStatus gr_piston_check(GrSim *sim, long step, double t, GrError *err)
+{
+    const GrPiston *pp = &sim->piston;
+    if (isfinite(pp->v) && isfinite(pp->z))
+        return GR_OK;
+    return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
+                        "stage %s, step %ld, t = %.9g s: the piston's state is not finite",
+                        gr_stage_label(sim), step, t);
+}
+
 GrStatus gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, long *escaped,
                             GrError *err)
 {
-    const double h = 0.5 * sim->dt, dt = sim->dt;
-    const double gz = sim->gravity[2];
     GrDrift acc[GR_MAX_OWNERS];
     const int nt = gr_owners(&sim->nb);
     const int pending = sim->kick_pending;
@@ -154,36 +194,18 @@ GrStatus gr_integrate_first(GrSim *sim, double *max_disp2, double *piston_disp, 
             sim->nb.busy[t] += omp_get_wtime() - t0;
     }
     sim->kick_pending = 0;
-    double dmax = 0.0, vmax = 0.0;
-    long exits = 0, esc = 0;
-    int bad = 0;
-    for (int t = 0; t < nt; t++) {
-        dmax = acc[t].dmax > dmax ? acc[t].dmax : dmax;
-        vmax = acc[t].vmax > vmax ? acc[t].vmax : vmax;
-        exits += acc[t].exits;
-        esc = acc[t].esc > esc ? acc[t].esc : esc;
-        bad |= acc[t].bad;
-    }
-    if (bad)
-        return gr_nonfinite_error(sim, err);
-    sim->last_d2 = dmax;
-    sim->prev_v2 = isfinite(sim->last_v2) ? sim->last_v2 : vmax;
-    sim->last_v2 = vmax;
-    *max_disp2 = dmax;
-    *escaped = esc - 1;
-    double t_new = sim->run.time + dt;
-    for (long k = 0; k < exits && sim->nexits < sim->exits_cap; k++)
-        sim->exit_time[sim->nexits++] = t_new;
-    if (exits) {
-        sim->run.discharged += exits;
-        sim->run.last_exit_time = t_new;
-    }
+    GrDrift tot;
+    GrStatus st = gr_drift_done(sim, acc, nt, &tot, err);
+    if (st != GR_OK)
+        return st;
+    *max_disp2 = tot.dmax;
+    *escaped = tot.esc - 1;
 
     GrPiston *pp = &sim->piston;
     *piston_disp = 0.0;
     if (pp->active) {
-        pp->v += h * (pp->f / pp->mass + gz * gr_piston_weight_factor(sim, sim->run.time));
-        pp->z += dt * pp->v;
+        gr_piston_kick(sim, sim->run.time);
+        pp->z += sim->dt * pp->v;
         *piston_disp = fabs(pp->z - pp->z_ref);
     }
     return GR_OK;
@@ -226,23 +248,19 @@ GrStatus gr_kick_flush(GrSim *sim, GrError *err)
         bad |= kick_range(sim, i0, i1);
     }
     sim->kick_pending = 0;
-    return bad ? gr_nonfinite_error(sim, err) : GR_OK;
+    return bad ? nonfinite_error(sim, err) : GR_OK;
 }
 
 /* The end of a step: the piston's second half kick now (its state is a few
  * numbers), the grains' left pending. */
 GrStatus gr_integrate_second(GrSim *sim, GrError *err)
 {
-    const double h = 0.5 * sim->dt;
-    const double gz = sim->gravity[2];
-    GrPiston *pp = &sim->piston;
-    if (pp->active) {
-        pp->v +=
-            h * (pp->f / pp->mass + gz * gr_piston_weight_factor(sim, sim->run.time + sim->dt));
-        if (!isfinite(pp->v) || !isfinite(pp->z))
-            return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
-                                "stage %s, step %ld, t = %.9g s: the piston's state is not finite",
-                                gr_stage_label(sim), sim->run.step + 1, sim->run.time + sim->dt);
+    if (sim->piston.active) {
+        const double t_end = sim->run.time + sim->dt;
+        gr_piston_kick(sim, t_end);
+        GrStatus st = gr_piston_check(sim, sim->run.step + 1, t_end, err);
+        if (st != GR_OK)
+            return st;
     }
     sim->kick_pending = 1;
     return GR_OK;

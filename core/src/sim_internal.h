@@ -15,6 +15,7 @@
 #ifndef GRANARY_SIM_INTERNAL_H
 #define GRANARY_SIM_INTERNAL_H
 
+#include <sched.h>
 #include <stdint.h>
 
 #include "granary/scene.h"
@@ -270,6 +271,11 @@ void gr_forces(GrSim *sim);
 /* Slab k's pairs and wall contacts on their own, as gr_forces runs them (the
  * order of the sums is the caller's to keep), with the contact virial when vir. */
 void gr_slab_forces(GrSim *sim, int k, int vir, GrSlabStat *st, GrContactRef *cont);
+/* After a force pass: its slabs' findings summed in slab order (largest
+ * overlap, contacts, wall seconds), and the walls' forces from their hits
+ * (the piston's force among them). */
+void gr_slab_stats_done(GrSim *sim, const GrSlabStat *st);
+void gr_wall_forces_done(GrSim *sim);
 
 /* walls.c: candidate test and contact geometry */
 int gr_wall_near(const GrSim *sim, int wall, const GrV4 *p, double margin);
@@ -288,6 +294,14 @@ GrStatus gr_integrate_second(GrSim *sim, GrError *err);
 /* Grains [i0, i1): the pending second half kick when pending, the first half
  * kick and the drift, forces cleared (what gr_integrate_first does to all). */
 void gr_kick_drift(GrSim *sim, long i0, long i1, int pending, GrDrift *acc);
+/* A step's drift, from the n ranges that made it: their sum in *tot, the
+ * non-finite state error, the largest displacement and speeds kept for the
+ * next sweep's margin, the grains that left recorded at the step's end. */
+GrStatus gr_drift_done(GrSim *sim, const GrDrift *parts, int n, GrDrift *tot, GrError *err);
+/* The piston's half kick with its weight at time t, and the error when its
+ * state is not finite after step number step, ending at t. */
+void gr_piston_kick(GrSim *sim, double t);
+GrStatus gr_piston_check(GrSim *sim, long step, double t, GrError *err);
 GrStatus gr_kick_flush(GrSim *sim, GrError *err);
 double gr_kinetic_energy(const GrSim *sim);
 long gr_count_grains(const GrSim *sim, long *in_silo);
@@ -298,6 +312,20 @@ GrStatus gr_observer_said(int rc, GrError *err);
 /* fill.c */
 GrStatus gr_fill_step(GrSim *sim, int *inserted_any, GrError *err);
 int gr_fill_done(const GrSim *sim);
+/* One round of waiting for another thread: a pause, then, after 4,096 of
+ * them, a yield (with more threads than free cores the thread waited for may
+ * be waiting for this one's core). */
+static inline void gr_spin_wait(int spins)
+{
+    if (spins < 4096) {
+#if defined(__x86_64__) || defined(__i386__)
+        __builtin_ia32_pause();
+#endif
+    } else {
+        sched_yield();
+    }
+}
+
 /* The threads sharing the force pass and the kicks: the blocks of GrNeigh.own
  * (1 before the first rebuild has cut them). */
 static inline int gr_owners(const GrNeigh *nb)
@@ -318,11 +346,9 @@ GrStatus gr_particles_emit(GrSim *sim, const GrObserver *obs, GrError *err);
 /* step.c */
 GrStatus gr_step(GrSim *sim, GrError *err);
 /* The errors that stop a step: a grain through the base plate outside the
- * orifice, an overlap beyond the limit (sim->max_overlap and its grain), a
- * non-finite state after the last step (integrate.c). */
+ * orifice, an overlap beyond the limit (sim->max_overlap and its grain). */
 GrStatus gr_escape_error(GrSim *sim, long grain, GrError *err);
 GrStatus gr_overlap_error(GrSim *sim, GrError *err);
-GrStatus gr_nonfinite_error(GrSim *sim, GrError *err);
 
 /* sweep.c: up to k steps in one sweep over the slabs, the same operations as
  * k calls of gr_step; *done: how many steps it ran (1 when it fell back to

@@ -169,17 +169,42 @@ static GrStatus begin_stage(GrSim *sim, const GrObserver *obs, int *instant, GrE
     return GR_OK;
 }
 
+/* Every how many steps a stage tests its condition on the state (0: only its
+ * clock; -1: a stage that runs no steps). The sweeps' forecast (sweep_room)
+ * keeps to the same schedule. */
+static long check_period(const GrStage *st)
+{
+    switch (st->type) {
+    case GR_STAGE_FILL:
+        return 50;
+    case GR_STAGE_SETTLE:
+        return 100;
+    case GR_STAGE_DISCHARGE:
+        return 20;
+    case GR_STAGE_RUN:
+        return 0;
+    default:
+        return -1;
+    }
+}
+
+/* Whether the stage has run for `limit` seconds at clock t. */
+static int time_up(const GrSim *sim, double limit, double t)
+{
+    return t - sim->run.stage_t0 >= limit - 0.5 * sim->dt;
+}
+
 /* The stage's stop condition; NULL while it goes on. */
 static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus *fail)
 {
     GrRun *run = &sim->run;
     const GrStage *st = &sim->scene.stages[run->stage];
-    double elapsed = run->time - run->stage_t0;
+    const int due = check_period(st) > 0 && run->step % check_period(st) == 0;
     *timeout = 0;
     *fail = GR_OK;
     switch (st->type) {
     case GR_STAGE_FILL:
-        if (run->step % 50 == 0) {
+        if (due) {
             int any;
             GrStatus s = gr_kick_flush(sim, err);
             if (s == GR_OK)
@@ -193,7 +218,7 @@ static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus 
         }
         break;
     case GR_STAGE_SETTLE:
-        if (run->step % 100 == 0) {
+        if (due) {
             GrStatus fs = gr_kick_flush(sim, err);
             if (fs != GR_OK) {
                 *fail = fs;
@@ -217,7 +242,7 @@ static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus 
         }
         break;
     case GR_STAGE_DISCHARGE:
-        if (run->step % 20 == 0) {
+        if (due) {
             long in = gr_grains_in_silo(sim);
             run->in_silo = in;
             if (in <= st->grains_left)
@@ -242,13 +267,13 @@ static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus 
         }
         break;
     case GR_STAGE_RUN:
-        if (elapsed >= st->max_time - 0.5 * sim->dt)
+        if (time_up(sim, st->max_time, run->time))
             return "condition";
         break;
     default:
         return "instant";
     }
-    if (st->max_time > 0 && elapsed >= st->max_time - 0.5 * sim->dt) {
+    if (st->max_time > 0 && time_up(sim, st->max_time, run->time)) {
         *timeout = 1;
         return "max_time";
     }
@@ -362,32 +387,26 @@ static GrStatus progress(GrSim *sim, const GrObserver *obs, ProgressClock *pc, i
 
 static GrStatus run_stages(GrSim *sim, const GrObserver *obs, long limit, GrError *err);
 
-/* Whether the stage check reads the state after the step that ends at time t
- * with this step count (stage_check's own schedule). */
+/* Whether stage_check reads the state, or ends the stage, after the step
+ * that ends at clock t with this step count. */
 static int stage_reads(const GrSim *sim, const GrStage *st, long step, double t)
 {
-    const double elapsed = t - sim->run.stage_t0, tol = 0.5 * sim->dt;
-    switch (st->type) {
-    case GR_STAGE_FILL:
-        if (step % 50 == 0)
-            return 1;
-        break;
-    case GR_STAGE_SETTLE:
-        if (step % 100 == 0)
-            return 1;
-        break;
-    case GR_STAGE_DISCHARGE:
-        if (step % 20 == 0)
-            return 1;
-        break;
-    case GR_STAGE_RUN:
-        if (elapsed >= st->max_time - tol)
-            return 1;
-        break;
-    default:
+    const long period = check_period(st);
+    if (period < 0 || (period > 0 && step % period == 0))
         return 1;
-    }
-    return st->max_time > 0 && elapsed >= st->max_time - tol;
+    if (st->type == GR_STAGE_RUN && time_up(sim, st->max_time, t))
+        return 1;
+    return st->max_time > 0 && time_up(sim, st->max_time, t);
+}
+
+/* Up to k steps in one sweep (gr_sweep runs a single step when k < 2 or the
+ * sweep cannot start), counted into the run's particle-steps. */
+static GrStatus run_steps(GrSim *sim, int k, int *ran, GrError *err)
+{
+    GrStatus s = gr_sweep(sim, k, ran, err);
+    for (int j = 0; s == GR_OK && j < *ran; j++)
+        sim->run.particle_steps += (double)sim->s.n; /* the sum a step at a time adds */
+    return s;
 }
 
 /* How many of the next steps may run in one sweep (sweep.c): none of them but
@@ -451,13 +470,10 @@ static GrStatus run_stages(GrSim *sim, const GrObserver *obs, long limit, GrErro
         if (run->stage >= sim->scene.nstages) {
             if (limit < 0)
                 break;
-            int ran = 1;
-            int k = sweep_room(sim, NULL, obs, limit, done, sync_every);
-            s = k > 1 ? gr_sweep(sim, k, &ran, err) : gr_step(sim, err);
+            int ran;
+            s = run_steps(sim, sweep_room(sim, NULL, obs, limit, done, sync_every), &ran, err);
             if (s != GR_OK)
                 return s;
-            for (int j = 0; j < ran; j++)
-                run->particle_steps += (double)sim->s.n;
             done += ran;
             continue;
         }
@@ -486,13 +502,11 @@ static GrStatus run_stages(GrSim *sim, const GrObserver *obs, long limit, GrErro
                         (run->step + 1) % out->field_every == 0 && obs && obs->on_field;
         sim->want_virial = field_due;
 
-        int ran = 1;
-        int k = field_due ? 1 : sweep_room(sim, st, obs, limit, done, sync_every);
-        s = k > 1 ? gr_sweep(sim, k, &ran, err) : gr_step(sim, err);
+        int ran;
+        s = run_steps(sim, field_due ? 1 : sweep_room(sim, st, obs, limit, done, sync_every), &ran,
+                      err);
         if (s != GR_OK)
             return s;
-        for (int j = 0; j < ran; j++)
-            run->particle_steps += (double)sim->s.n;
         done += ran;
         const double t_out = gr_wall_seconds();
 

@@ -35,7 +35,6 @@
  * operation of its most lagging step that is ready, else of the next, so the
  * slabs in hand at once stay few. More blocks: single steps. */
 #include <math.h>
-#include <sched.h>
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
@@ -167,21 +166,8 @@ static inline int done(const GrSweep *w, int t, int op, int s, long epoch)
     return atomic_load_explicit(&w->flags[s].done[t][op], memory_order_acquire) == epoch;
 }
 
-/* The slab whose hits hold hit h (slab_hit_start is ascending). */
-static int slab_of_hit(const GrNeigh *nb, long h)
-{
-    int lo = 0, hi = nb->nslab - 1;
-    while (lo < hi) {
-        const int mid = (lo + hi + 1) / 2;
-        if (nb->slab_hit_start[mid] <= h)
-            lo = mid;
-        else
-            hi = mid - 1;
-    }
-    return lo;
-}
-
-/* The piston's force: its wall hits' in hit order, as gr_forces sums them. */
+/* The piston's force: its wall hits' in hit order, as gr_wall_forces_done
+ * sums them (one wall's hits of a few slabs: the sweep needs it per step). */
 static double piston_force(const GrSim *sim)
 {
     const GrNeigh *nb = &sim->nb;
@@ -198,13 +184,12 @@ static double piston_force(const GrSim *sim)
 static void piston_op(GrSim *sim, GrSweep *w, int t)
 {
     GrPiston *pp = &sim->piston;
-    const double h = 0.5 * sim->dt, gz = sim->gravity[2];
     if (t > 0) {
         pp->f = piston_force(sim);
-        pp->v += h * (pp->f / pp->mass + gz * gr_piston_weight_factor(sim, w->ptime[t]));
+        gr_piston_kick(sim, w->ptime[t]);
         w->pbad[t - 1] = !isfinite(pp->v) || !isfinite(pp->z);
     }
-    pp->v += h * (pp->f / pp->mass + gz * gr_piston_weight_factor(sim, w->ptime[t]));
+    gr_piston_kick(sim, w->ptime[t]);
     pp->z += sim->dt * pp->v;
     w->pdisp[t] = fabs(pp->z - pp->z_ref);
 }
@@ -227,13 +212,6 @@ static inline int ready(const GrSweep *w, int t, int op, int s, int ns, long epo
     if (s & 1)
         return done(w, t, OP_P, s - 1, epoch) && (top || done(w, t, OP_P, s + 1, epoch));
     return 1;
-}
-
-static inline void cpu_relax(void)
-{
-#if defined(__x86_64__) || defined(__i386__)
-    __builtin_ia32_pause();
-#endif
 }
 
 /* Block b's operations of all k steps. */
@@ -282,15 +260,9 @@ static void run_block(GrSim *sim, GrSweep *w, int b, int k, long epoch)
             ran = 1;
             break;
         }
-        if (ran) {
-            spins = 0;
-        } else if (++spins < 4096) {
-            cpu_relax();
-        } else {
-            /* with more threads than free cores the other block may be
-             * waiting for this one's core */
-            sched_yield();
-        }
+        spins = ran ? 0 : spins + 1;
+        if (!ran)
+            gr_spin_wait(spins);
     }
     w->op_s[b][OP_I] = ti;
     w->op_s[b][OP_P] = tp;
@@ -326,61 +298,25 @@ static int within_reach(const GrSim *sim, int k)
  * exits, the force pass's checks, the clock. */
 static GrStatus account(GrSim *sim, GrSweep *w, int k, GrError *err)
 {
-    const GrNeigh *nb = &sim->nb;
-    const int ns = nb->nslab;
-    const double half2 = 0.25 * sim->skin * sim->skin;
+    const int ns = sim->nb.nslab;
+    const double half = 0.5 * sim->skin;
     int overrun = 0;
     for (int t = 0; t < k; t++) {
-        double dmax = 0.0, vmax = 0.0;
-        long exits = 0, esc = 0;
-        int bad = 0;
-        for (int s = 0; s < ns; s++) {
-            const GrDrift *a = &w->drift[t][s];
-            dmax = a->dmax > dmax ? a->dmax : dmax;
-            vmax = a->vmax > vmax ? a->vmax : vmax;
-            exits += a->exits;
-            esc = a->esc > esc ? a->esc : esc;
-            bad |= a->bad;
-        }
-        if (bad)
-            return gr_nonfinite_error(sim, err);
-        sim->last_d2 = dmax;
-        sim->prev_v2 = sim->last_v2;
-        sim->last_v2 = vmax;
-        const double t_new = sim->run.time + sim->dt;
-        for (long e = 0; e < exits && sim->nexits < sim->exits_cap; e++)
-            sim->exit_time[sim->nexits++] = t_new;
-        if (exits) {
-            sim->run.discharged += exits;
-            sim->run.last_exit_time = t_new;
-        }
-        if (esc > 0)
-            return gr_escape_error(sim, esc - 1, err);
-        overrun |= dmax > half2;
-        if (sim->piston.active)
-            overrun |= w->pdisp[t] > 0.5 * sim->skin;
-        double maxov = 0.0;
-        long maxg = -1, ncont = 0;
-        for (int s = 0; s < ns; s++) {
-            const GrSlabStat *st = &w->stat[t][s];
-            if (st->max_overlap > maxov) {
-                maxov = st->max_overlap;
-                maxg = st->max_grain;
-            }
-            ncont += st->contacts;
-            sim->pipe_s[GR_PIPE_WALLS] += st->wall_s;
-        }
-        sim->max_overlap = maxov;
-        sim->max_overlap_grain = maxg;
-        sim->contacts = ncont;
-        if (maxov > sim->overlap_limit)
+        GrDrift d;
+        GrStatus st = gr_drift_done(sim, w->drift[t], ns, &d, err);
+        if (st != GR_OK)
+            return st;
+        if (d.esc > 0)
+            return gr_escape_error(sim, d.esc - 1, err);
+        overrun |= d.dmax > half * half || (sim->piston.active && w->pdisp[t] > half);
+        gr_slab_stats_done(sim, w->stat[t]);
+        if (sim->max_overlap > sim->overlap_limit)
             return gr_overlap_error(sim, err);
-        if (maxov > sim->run.max_overlap_acc)
-            sim->run.max_overlap_acc = maxov;
+        if (sim->max_overlap > sim->run.max_overlap_acc)
+            sim->run.max_overlap_acc = sim->max_overlap;
+        /* (a state that turned non-finite stays so: the check sees it now) */
         if (sim->piston.active && t + 1 < k && w->pbad[t])
-            return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
-                                "stage %s, step %ld, t = %.9g s: the piston's state is not finite",
-                                gr_stage_label(sim), sim->run.step + 1, sim->run.time + sim->dt);
+            return gr_piston_check(sim, sim->run.step + 1, sim->run.time + sim->dt, err);
         sim->run.step++;
         sim->run.time += sim->dt;
     }
@@ -388,28 +324,14 @@ static GrStatus account(GrSim *sim, GrSweep *w, int k, GrError *err)
         sim->sweep_overruns++;
         sim->sweep_off = 1;
     }
-    /* the walls' forces of the last step, summed as gr_forces sums them */
-    memset(sim->wall_force, 0, sizeof sim->wall_force);
-    for (long h = 0; h < nb->nhits; h++) {
-        const GrWallHit *hit = &nb->hits[h];
-        sim->wall_force[hit->wall][0] += hit->f[0];
-        sim->wall_force[hit->wall][1] += hit->f[1];
-        sim->wall_force[hit->wall][2] += hit->f[2];
-    }
+    gr_wall_forces_done(sim); /* the last step's, the piston's force among them */
     sim->kick_pending = 1;
-    GrPiston *pp = &sim->piston;
-    if (pp->active) {
-        /* the last step's second half kick, as gr_integrate_second gives it
-         * (the clock is at the step's end already) */
-        pp->f = sim->wall_force[pp->wall][2];
-        pp->v += 0.5 * sim->dt *
-                 (pp->f / pp->mass + sim->gravity[2] * gr_piston_weight_factor(sim, sim->run.time));
-        if (!isfinite(pp->v) || !isfinite(pp->z))
-            return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
-                                "stage %s, step %ld, t = %.9g s: the piston's state is not finite",
-                                gr_stage_label(sim), sim->run.step, sim->run.time);
-    }
-    return GR_OK;
+    if (!sim->piston.active)
+        return GR_OK;
+    /* the last step's second half kick, as gr_integrate_second gives it (the
+     * clock is at the step's end already) */
+    gr_piston_kick(sim, sim->run.time);
+    return gr_piston_check(sim, sim->run.step, sim->run.time, err);
 }
 
 GrStatus gr_sweep(GrSim *sim, int k, int *ran, GrError *err)
@@ -433,16 +355,15 @@ GrStatus gr_sweep(GrSim *sim, int k, int *ran, GrError *err)
     /* the slabs holding the piston's hits (none near it: the top one) */
     w->pslab0 = nb->nslab;
     w->pslab1 = -1;
-    if (sim->piston.active) {
-        for (long h = 0; h < nb->nhits; h++)
+    for (int q = 0; q < nb->nslab && sim->piston.active; q++)
+        for (long h = nb->slab_hit_start[q]; h < nb->slab_hit_start[q + 1]; h++)
             if (nb->hits[h].wall == sim->piston.wall) {
-                const int q = slab_of_hit(nb, h);
                 w->pslab0 = q < w->pslab0 ? q : w->pslab0;
-                w->pslab1 = q > w->pslab1 ? q : w->pslab1;
+                w->pslab1 = q;
+                break;
             }
-        if (w->pslab1 < 0)
-            w->pslab0 = w->pslab1 = nb->nslab - 1;
-    }
+    if (sim->piston.active && w->pslab1 < 0)
+        w->pslab0 = w->pslab1 = nb->nslab - 1;
     w->powner = w->pslab1 >= c ? 1 : 0;
     if (sim->piston.active && (w->pslab0 < c) != (w->pslab1 < c)) {
         *ran = 1; /* its hits in both blocks */
