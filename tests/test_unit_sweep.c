@@ -1,10 +1,11 @@
 /* The order in which a sweep's blocks list their operations (sweep.c): each
- * block's list for one step must hold every I and P of its slabs once, each P
- * after the operations of its own block it needs (a thread only ever tries
- * the next operation of each step's list, so one listed too early would wait
- * for ever), and two blocks running their lists, each taking the ready
- * operation of its most lagging step, must always finish, however their
- * turns fall. The dependencies are written here again, from core/ENGINE.md,
+ * block's list for one step, upwards or downwards, must hold every slab's I
+ * and P once, each P after the operations it needs (a thread only ever tries
+ * the next operation of each step's list that the other block has not taken,
+ * so one listed too early would wait for ever), and two blocks running their
+ * lists, each taking the ready operation of its most lagging step unless the
+ * other took it, must always finish with every operation run once, however
+ * their turns fall. The dependencies are written here again, from core/ENGINE.md,
  * as the specification the engine's lists are checked against. */
 #include "check.h"
 
@@ -58,34 +59,53 @@ static int check_list(const int16_t *seq, int n, int k0, int k1, int ns)
     return 1;
 }
 
-/* The blocks' threads in turns chosen by rng: returns 0 on a deadlock. */
-static int run_blocks(int16_t *const seq[2], const int n[2], int nb, int ns, uint64_t rng)
+/* The blocks' threads in turns chosen by rng, as run_block runs them: each
+ * takes the ready operation of its most lagging step unless the other block
+ * took it, skipping those the other took; an operation taken runs until the
+ * block's next turn, so the other sees it taken and not yet done. Returns 0
+ * on a deadlock or when an operation ran other than once. */
+static int run_blocks(int16_t *const seq[2], int n, int nb, int ns, uint64_t rng)
 {
+    static unsigned char taken[K][2][GR_MAX_SLABS];
     memset(done, 0, sizeof done);
-    int next[2][K] = {{0}}, left = 0;
-    for (int b = 0; b < nb; b++)
-        left += K * n[b];
-    while (left > 0) {
-        int moved = 0;
+    memset(taken, 0, sizeof taken);
+    int next[2][K] = {{0}}, running[2] = {-1, -1}, finished = 0;
+    /* whether each block had a turn with nothing to do since the last move */
+    int idle[2] = {0, nb < 2};
+    while (finished < K * 2 * ns) {
         rng = rng * 6364136223846793005ULL + 1442695040888963407ULL;
-        int first = nb > 1 ? (int)(rng >> 63) : 0;
-        for (int c = 0; c < nb && !moved; c++) {
-            int b = (first + c) % nb;
-            for (int t = K - 1; t >= 0; t--) {
-                if (next[b][t] == n[b])
-                    continue;
+        int b = nb > 1 ? (int)(rng >> 63) : 0, moved = 0;
+        if (running[b] >= 0) {
+            int r = running[b], t = r / (2 * GR_MAX_SLABS), op = (r / GR_MAX_SLABS) & 1,
+                s = r % GR_MAX_SLABS;
+            if (done[t][op][s]++)
+                return 0;
+            finished++;
+            running[b] = -1;
+            moved = 1;
+        }
+        for (int t = K - 1; t >= 0 && !moved; t--) {
+            while (next[b][t] < n) {
                 int s = seq[b][next[b][t]] >> 1, op = seq[b][next[b][t]] & 1;
-                if (!ready(t, op, s, ns))
+                if (taken[t][op][s]) {
+                    next[b][t]++;
                     continue;
-                done[t][op][s] = 1;
+                }
+                if (!ready(t, op, s, ns))
+                    break;
                 next[b][t]++;
-                left--;
+                taken[t][op][s] = 1;
+                running[b] = (t * 2 + op) * GR_MAX_SLABS + s;
                 moved = 1;
                 break;
             }
         }
-        if (!moved)
+        if (moved) {
+            idle[0] = 0;
+            idle[1] = nb < 2;
+        } else if ((idle[b] = 1) && idle[1 - b]) {
             return 0;
+        }
     }
     return 1;
 }
@@ -99,23 +119,18 @@ int main(void)
     long lists = 0, runs = 0;
     for (size_t i = 0; i < sizeof sizes / sizeof sizes[0]; i++) {
         int ns = sizes[i];
-        /* one block */
-        int n[2] = {gr_sweep_sequence(a, 0, ns, 0), 0};
-        CHECK(check_list(a, n[0], 0, ns, ns), "one block of %d slabs: a bad list", ns);
+        int n = gr_sweep_sequence(a, 0, ns, 0);
+        CHECK(check_list(a, n, 0, ns, ns), "%d slabs upwards: a bad list", ns);
+        CHECK(gr_sweep_sequence(b, 0, ns, 1) == n && check_list(b, n, 0, ns, ns),
+              "%d slabs downwards: a bad list", ns);
+        lists += 2;
         CHECK(run_blocks(seq, n, 1, ns, 1), "one block of %d slabs: the sweep does not finish", ns);
-        lists++, runs++;
-        /* two blocks, cut anywhere */
-        for (int c = 1; c<ns; c += ns> 40 ? ns / 13 + 1 : 1) {
-            n[0] = gr_sweep_sequence(a, 0, c, 0);
-            n[1] = gr_sweep_sequence(b, c, ns, 1);
-            CHECK(check_list(a, n[0], 0, c, ns) && check_list(b, n[1], c, ns, ns),
-                  "%d slabs cut at %d: a bad list", ns, c);
-            lists += 2;
-            for (uint64_t r = 1; r <= 8; r++, runs++)
-                CHECK(run_blocks(seq, n, 2, ns, r * 0x9e3779b97f4a7c15ULL),
-                      "%d slabs cut at %d, turns %llu: the sweep does not finish", ns, c,
-                      (unsigned long long)r);
-        }
+        runs++;
+        for (uint64_t r = 1; r <= 64; r++, runs++)
+            CHECK(run_blocks(seq, n, 2, ns, r * 0x9e3779b97f4a7c15ULL),
+                  "two blocks on %d slabs, turns %llu: the sweep does not finish, or an "
+                  "operation ran other than once",
+                  ns, (unsigned long long)r);
     }
     printf("%ld lists checked, %ld sweeps of %d steps run to their end\n", lists, runs, K);
     return check_exit();

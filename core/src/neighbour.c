@@ -613,8 +613,9 @@ static GrStatus build_hits(GrSim *sim, GrError *err)
  * silo bench (about 2.5, 11, 15 and 4 ns). The threads meet at the end of
  * the force pass and of the kicks, so with two threads the cut minimises the
  * larger share of the forces plus the larger share of the kicks; with more,
- * blocks of equal total cost. Steps run in sweeps (sweep.c) meet only at the
- * sweep's end: there the cut evens the two blocks' total costs.
+ * blocks of equal total cost. Steps run in sweeps (sweep.c) share the slabs
+ * as they come and do not use the cut (but their buffers have room for any
+ * slab: size_contact_buffers).
  *
  * Each share is divided by its thread's measured speed (update_speeds): on a
  * shared machine one core can run persistently slower than the other, and the
@@ -666,6 +667,8 @@ static void assign_owners(GrSim *sim)
         grain_cost[k] = 1.5 * (double)(g1 - g0);
         cost[k] = (double)(nb->start[g1] - nb->start[g0]) + 4.5 * (double)live +
                   6.0 * (double)(nb->slab_hit_start[k + 1] - nb->slab_hit_start[k]);
+        nb->slab_cost[k][0] = grain_cost[k];
+        nb->slab_cost[k][1] = cost[k];
     }
     if (nt == 2) {
         /* sums below and above each cut: forces, kicks */
@@ -675,15 +678,13 @@ static void assign_owners(GrSim *sim)
             tot[1] += grain_cost[k];
         }
         const double s0 = nb->speed[0], s1 = nb->speed[1];
-        const int sweeping = sim->sweep_steps > 1 && !sim->sweep_off;
         double lo[2] = {0, 0}, best = INFINITY, best_lo = 0.0;
         int best_m = ns / 2;
         for (int m = 1; m < ns; m++) {
             lo[0] += cost[m - 1];
             lo[1] += grain_cost[m - 1];
-            double w = sweeping ? fmax((lo[0] + lo[1]) / s0, (tot[0] + tot[1] - lo[0] - lo[1]) / s1)
-                                : fmax(lo[0] / s0, (tot[0] - lo[0]) / s1) +
-                                      fmax(lo[1] / s0, (tot[1] - lo[1]) / s1);
+            double w =
+                fmax(lo[0] / s0, (tot[0] - lo[0]) / s1) + fmax(lo[1] / s0, (tot[1] - lo[1]) / s1);
             if (w < best) {
                 best = w;
                 best_m = m;
@@ -725,8 +726,10 @@ static void assign_owners(GrSim *sim)
 static GrStatus size_contact_buffers(GrSim *sim, GrError *err)
 {
     GrNeigh *nb = &sim->nb;
+    /* (two blocks in a sweep may each take any slab: room for the largest) */
+    const int any = nb->nown == 2;
     for (int t = 0; t < nb->nown; t++) { /* assign_owners has just cut them */
-        int k0 = nb->own[t], k1 = nb->own[t + 1];
+        int k0 = any ? 0 : nb->own[t], k1 = any ? nb->nslab : nb->own[t + 1];
         long need = 1;
         for (int k = k0; k < k1; k++) {
             long np = nb->start[nb->slab_start[k + 1]] - nb->start[nb->slab_start[k]];

@@ -133,6 +133,10 @@ typedef struct GrNeigh {
     double block_cost[GR_MAX_OWNERS]; /* modelled cost of each block per step */
     double speed[GR_MAX_OWNERS];      /* relative speeds, mean 1; 0 = not measured yet */
     long busy_steps;                  /* force passes since the last cut */
+    /* modelled cost of each slab's kicks [0] and force operation [1] per
+     * step: a sweep's blocks share the slabs as they come (sweep.c), and
+     * their speeds are measured against the work each did */
+    double slab_cost[GR_MAX_SLABS][2];
     /* the hand-over at each cut between blocks (gr_forces): the force pass's
      * number once the even slab beside the cut has run, one cache line each */
     struct {

@@ -24,15 +24,17 @@
  * The piston, when there is one, is an operation of its own at each step:
  * Q(t) gives it step t-1's second half kick and step t's first and its drift,
  * from its force summed over its wall hits once P(t-1,s) ran for every slab s
- * holding one, and those slabs' P(t,s) wait for it. Its hits must all lie in
- * one block's slabs (they lie in the top one or two); else single steps.
+ * holding one, and those slabs' P(t,s) wait for it.
  *
- * Threads: one block of slabs or two (GrNeigh.own). The first block runs its
- * steps from the bottom up, the second from the top down, so the two meet at
- * their cut at the end of each step, where the only operations that need the
- * other block are; each waits there on the other's flags (one release store
- * per operation, no barrier, no atomics in the loops). Each thread runs the
- * operation of its most lagging step that is ready, else of the next, so the
+ * Threads: one or two. Each has the list of every slab's operations of one
+ * step, the first from the bottom up, the second from the top down, and
+ * takes each operation once it is ready, unless the other took it first (a
+ * compare-and-swap per operation): the two meet wherever their speeds bring
+ * them, anew at each step, so a core running slower for a while, or a share
+ * of work misjudged, costs no waiting. Each waits only on the other's flags
+ * near where they meet (one release store per operation, no barrier, no
+ * atomics in the loops). Each thread runs the operation of its most lagging
+ * step that is ready, else of the next, so the
  * slabs in hand at once stay few. More blocks: single steps. */
 #include <math.h>
 #include <stdatomic.h>
@@ -46,16 +48,17 @@
 enum { OP_I = 0, OP_P = 1 };
 
 typedef struct SlabFlags {
-    _Atomic long done[GR_SWEEP_MAX][2]; /* the sweep's number once I, P of step t ran */
+    _Atomic long done[GR_SWEEP_MAX][2];  /* the sweep's number once I, P of step t ran */
+    _Atomic long taken[GR_SWEEP_MAX][2]; /* ... once a block took it */
 } SlabFlags;
 
 typedef struct GrSweep {
     long epoch;
-    /* the piston: the slabs holding its wall hits, the block that moves it,
-     * per step whether Q(t) ran, its displacement from the rebuild's place
+    /* the piston: the slabs holding its wall hits, per step whether a block
+     * took Q(t) and whether it ran, its displacement from the rebuild's place
      * after it, whether its state stayed finite */
-    int pslab0, pslab1, powner;
-    _Atomic long pdone[GR_SWEEP_MAX];
+    int pslab0, pslab1;
+    _Atomic long ptaken[GR_SWEEP_MAX], pdone[GR_SWEEP_MAX];
     double pdisp[GR_SWEEP_MAX];
     int pbad[GR_SWEEP_MAX];
     double ptime[GR_SWEEP_MAX + 1];   /* the clock at the start of each step */
@@ -63,10 +66,11 @@ typedef struct GrSweep {
     int rows;                         /* steps the two below have room for */
     GrSlabStat (*stat)[GR_MAX_SLABS]; /* [step][slab] */
     GrDrift (*drift)[GR_MAX_SLABS];   /* [step][slab] */
-    int16_t *seq[2];                  /* per block: its ops of one step, slab * 2 + op */
-    int nseq[2];
+    int16_t *seq[2];                  /* per block: one step's ops in its order, slab * 2 + op */
+    int nseq;
     long seq_rebuild;  /* the rebuild the sequences were made for */
     double op_s[2][2]; /* per block: seconds in I and P ops */
+    double op_work[2]; /* per block: the modelled cost of the ops it ran */
 } GrSweep;
 
 static GrSweep *sweep_get(GrSim *sim)
@@ -214,58 +218,83 @@ static inline int ready(const GrSweep *w, int t, int op, int s, int ns, long epo
     return 1;
 }
 
-/* Block b's operations of all k steps. */
+/* Takes op (t, s, op) for this block unless the other took it first: one
+ * compare-and-swap per operation, never inside one. */
+static inline int take(_Atomic long *flag, long epoch)
+{
+    long seen = atomic_load_explicit(flag, memory_order_relaxed);
+    return seen != epoch && atomic_compare_exchange_strong_explicit(
+                                flag, &seen, epoch, memory_order_acq_rel, memory_order_relaxed);
+}
+
+/* Block b's operations of all k steps: its list of every slab's operations,
+ * upwards for the first block and downwards for the second, each taking an
+ * operation once it is ready unless the other block took it first. The two
+ * meet wherever their speeds bring them, at each step anew: neither waits
+ * for a share fixed in advance. An operation is taken only when it can run
+ * at once, so a taken one always finishes: a block waits only on operations
+ * that run or on those its own list has still to reach (core/ENGINE.md). */
 static void run_block(GrSim *sim, GrSweep *w, int b, int k, long epoch)
 {
     GrNeigh *nb = &sim->nb;
     const int ns = nb->nslab;
     const int16_t *seq = w->seq[b];
-    const int n = w->nseq[b];
+    const int n = w->nseq;
     GrContactRef *cont = nb->cont[b];
     int next[GR_SWEEP_MAX] = {0};
     int left = k * n;
-    double ti = 0.0, tp = 0.0;
+    double ti = 0.0, tp = 0.0, work = 0.0;
     for (int spins = 0; left > 0;) {
         int ran = 0;
-        for (int t = k - 1; t >= 0; t--) {
-            if (next[t] == n)
-                continue;
-            const int s = seq[next[t]] >> 1, op = seq[next[t]] & 1;
-            if (op == OP_P && piston_slab(w, s) && b == w->powner &&
-                atomic_load_explicit(&w->pdone[t], memory_order_relaxed) != epoch) {
-                /* the piston first, once step t-1 is done with its slabs */
-                int can = 1;
-                for (int q = w->pslab0; t > 0 && q <= w->pslab1 && can; q++)
-                    can = done(w, t - 1, OP_P, q, epoch);
-                if (!can)
+        for (int t = k - 1; t >= 0 && !ran; t--) {
+            while (next[t] < n) {
+                const int s = seq[next[t]] >> 1, op = seq[next[t]] & 1;
+                _Atomic long *mine = &w->flags[s].taken[t][op];
+                if (atomic_load_explicit(mine, memory_order_relaxed) == epoch) {
+                    next[t]++; /* the other block's */
+                    left--;
                     continue;
-                piston_op(sim, w, t);
-                atomic_store_explicit(&w->pdone[t], epoch, memory_order_release);
+                }
+                if (op == OP_P && piston_slab(w, s) &&
+                    atomic_load_explicit(&w->pdone[t], memory_order_acquire) != epoch) {
+                    /* the piston first, once step t-1 is done with its slabs */
+                    int can = 1;
+                    for (int q = w->pslab0; t > 0 && q <= w->pslab1 && can; q++)
+                        can = done(w, t - 1, OP_P, q, epoch);
+                    if (!can || !take(&w->ptaken[t], epoch))
+                        break;
+                    piston_op(sim, w, t);
+                    atomic_store_explicit(&w->pdone[t], epoch, memory_order_release);
+                }
+                if (!ready(w, t, op, s, ns, epoch))
+                    break;
+                next[t]++;
+                left--;
+                if (!take(mine, epoch))
+                    continue;
+                const double t0 = gr_wall_seconds();
+                if (op == OP_I) {
+                    const int pending = t > 0 ? 1 : sim->kick_pending;
+                    gr_kick_drift(sim, nb->slab_start[s], nb->slab_start[s + 1], pending,
+                                  &w->drift[t][s]);
+                    ti += gr_wall_seconds() - t0;
+                } else {
+                    gr_slab_forces(sim, s, 0, &w->stat[t][s], cont);
+                    tp += gr_wall_seconds() - t0;
+                }
+                work += nb->slab_cost[s][op];
+                atomic_store_explicit(&w->flags[s].done[t][op], epoch, memory_order_release);
+                ran = 1;
+                break;
             }
-            if (!ready(w, t, op, s, ns, epoch))
-                continue;
-            const double t0 = gr_wall_seconds();
-            if (op == OP_I) {
-                const int pending = t > 0 ? 1 : sim->kick_pending;
-                gr_kick_drift(sim, nb->slab_start[s], nb->slab_start[s + 1], pending,
-                              &w->drift[t][s]);
-                ti += gr_wall_seconds() - t0;
-            } else {
-                gr_slab_forces(sim, s, 0, &w->stat[t][s], cont);
-                tp += gr_wall_seconds() - t0;
-            }
-            atomic_store_explicit(&w->flags[s].done[t][op], epoch, memory_order_release);
-            next[t]++;
-            left--;
-            ran = 1;
-            break;
         }
         spins = ran ? 0 : spins + 1;
-        if (!ran)
+        if (!ran && left > 0)
             gr_spin_wait(spins);
     }
     w->op_s[b][OP_I] = ti;
     w->op_s[b][OP_P] = tp;
+    w->op_work[b] = work;
 }
 
 /* Whether k steps can go without a rebuild. The largest displacement since
@@ -341,15 +370,18 @@ GrStatus gr_sweep(GrSim *sim, int k, int *ran, GrError *err)
     GrSweep *w = NULL;
     if (k > sim->sweep_steps)
         k = sim->sweep_steps;
+    /* as many of the k steps as the list's reach allows: the steps before a
+     * rebuild go in shorter sweeps rather than one by one */
+    while (k >= 2 && !within_reach(sim, k))
+        k--;
     if (k < 2 || sim->sweep_steps < 2 || sim->sweep_off || sim->force_rebuild || sim->want_virial ||
-        nt > 2 || nb->nslab < 2 || !within_reach(sim, k) || !(w = sweep_get(sim))) {
+        nt > 2 || nb->nslab < 2 || !(w = sweep_get(sim))) {
         *ran = 1;
         return gr_step(sim, err);
     }
-    const int c = nt == 2 ? nb->own[1] : nb->nslab;
     if (w->seq_rebuild != nb->rebuilds) {
-        w->nseq[0] = gr_sweep_sequence(w->seq[0], 0, c, 0);
-        w->nseq[1] = nt == 2 ? gr_sweep_sequence(w->seq[1], c, nb->nslab, 1) : 0;
+        w->nseq = gr_sweep_sequence(w->seq[0], 0, nb->nslab, 0);
+        gr_sweep_sequence(w->seq[1], 0, nb->nslab, 1);
         w->seq_rebuild = nb->rebuilds;
     }
     /* the slabs holding the piston's hits (none near it: the top one) */
@@ -364,11 +396,6 @@ GrStatus gr_sweep(GrSim *sim, int k, int *ran, GrError *err)
             }
     if (sim->piston.active && w->pslab1 < 0)
         w->pslab0 = w->pslab1 = nb->nslab - 1;
-    w->powner = w->pslab1 >= c ? 1 : 0;
-    if (sim->piston.active && (w->pslab0 < c) != (w->pslab1 < c)) {
-        *ran = 1; /* its hits in both blocks */
-        return gr_step(sim, err);
-    }
     w->ptime[0] = sim->run.time;
     for (int t = 0; t < k; t++)
         w->ptime[t + 1] = w->ptime[t] + sim->dt; /* as the clock adds it */
@@ -379,10 +406,12 @@ GrStatus gr_sweep(GrSim *sim, int k, int *ran, GrError *err)
     {
         const int b = omp_get_thread_num();
         run_block(sim, w, b, k, epoch);
-        /* the block's speed from its operations' time alone: the waits at
-         * the cut are the other block's lateness, not this one's work */
-        if (nt > 1)
-            busy[b] += w->op_s[b][OP_I] + w->op_s[b][OP_P];
+        /* the block's speed from its operations' time alone, against the
+         * work they did, as seconds for the share its block of slabs would
+         * have (the single steps' cut, gr_forces, is weighted by it) */
+        if (nt > 1 && w->op_work[b] > 0.0)
+            busy[b] +=
+                (w->op_s[b][OP_I] + w->op_s[b][OP_P]) * nb->block_cost[b] * k / w->op_work[b];
     }
     if (nt > 1)
         nb->busy_steps += k;
