@@ -23,6 +23,12 @@
 #define BASE_SLABS 64
 #define GRAINS_PER_SLAB 1024
 
+/* The rebuild's passes over the grains run on the threads above this many
+ * grains: below it a pass takes a few microseconds, about what waking the
+ * other threads costs. On two threads the serial passes cost more than their
+ * own work: the other core wrote half of what they read. */
+#define PARALLEL_GRAINS 4096
+
 /* Room for a rebuild's temporary arrays: the histories' array past the
  * carried histories compacted at its front (collect_carry), when it is big
  * enough; else a buffer of its own, freed at the end of the rebuild. */
@@ -94,17 +100,22 @@ static GrStatus collect_carry(GrSim *sim, GrError *err)
         /* only grains that were in the list when it was built have entries;
          * a pair not live has a zero history (forces.c) */
         long nlist = nb->nlist_grains;
+        /* written always, kept when carried (c <= k: entry k is read before
+         * anything is written over it): whether a pair carries a history is
+         * a coin toss, a branch on it mispredicted every other pair */
+        int32_t *restrict pi = nb->pi, *restrict jj = nb->j;
+        double *restrict xi = nb->xi;
+        const uint8_t *restrict live = nb->live;
         for (long i = 0; i < nlist && i < n; i++) {
             for (int32_t k = nb->start[i]; k < nb->start[i + 1]; k++) {
-                const double x0 = nb->xi[3 * k], x1 = nb->xi[3 * k + 1], x2 = nb->xi[3 * k + 2];
-                if (nb->live[k] && (x0 != 0 || x1 != 0 || x2 != 0)) {
-                    nb->pi[c] = (int32_t)i;
-                    nb->j[c] = nb->j[k];
-                    nb->xi[3 * c] = x0;
-                    nb->xi[3 * c + 1] = x1;
-                    nb->xi[3 * c + 2] = x2;
-                    c++;
-                }
+                const double x0 = xi[3 * k], x1 = xi[3 * k + 1], x2 = xi[3 * k + 2];
+                const int32_t jk = jj[k];
+                pi[c] = (int32_t)i;
+                jj[c] = jk;
+                xi[3 * c] = x0;
+                xi[3 * c + 1] = x1;
+                xi[3 * c + 2] = x2;
+                c += live[k] & ((x0 != 0) | (x1 != 0) | (x2 != 0));
             }
         }
         nb->ncarry = c;
@@ -130,20 +141,28 @@ static GrStatus make_grid(GrSim *sim, GrError *err)
 {
     GrStore *s = &sim->s;
     GrNeigh *nb = &sim->nb;
-    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    double lo0 = INFINITY, lo1 = INFINITY, lo2 = INFINITY;
+    double hi0 = -INFINITY, hi1 = -INFINITY, hi2 = -INFINITY;
     long live = 0;
-    for (long i = 0; i < s->n; i++) {
-        const GrV4 *p = &s->pos[i];
-        if (GR_GONE(*p))
+    const long n = s->n;
+    const GrV4 *pos = s->pos;
+    /* (comparisons, not fmin and fmax: those are calls; a NaN is skipped by
+     * both) */
+#pragma omp parallel for num_threads(sim->threads) if (n > PARALLEL_GRAINS)                      \
+    reduction(min : lo0, lo1, lo2) reduction(max : hi0, hi1, hi2) reduction(+ : live)
+    for (long i = 0; i < n; i++) {
+        const GrV4 p = pos[i];
+        if (GR_GONE(p))
             continue;
         live++;
-        lo[0] = fmin(lo[0], p->x);
-        lo[1] = fmin(lo[1], p->y);
-        lo[2] = fmin(lo[2], p->z);
-        hi[0] = fmax(hi[0], p->x);
-        hi[1] = fmax(hi[1], p->y);
-        hi[2] = fmax(hi[2], p->z);
+        lo0 = p.x < lo0 ? p.x : lo0;
+        lo1 = p.y < lo1 ? p.y : lo1;
+        lo2 = p.z < lo2 ? p.z : lo2;
+        hi0 = p.x > hi0 ? p.x : hi0;
+        hi1 = p.y > hi1 ? p.y : hi1;
+        hi2 = p.z > hi2 ? p.z : hi2;
     }
+    double lo[3] = {lo0, lo1, lo2}, hi[3] = {hi0, hi1, hi2};
     if (live == 0) {
         lo[0] = lo[1] = lo[2] = 0;
         hi[0] = hi[1] = hi[2] = 0;
@@ -191,10 +210,11 @@ static inline long cell_of(const GrNeigh *nb, const GrV4 *p)
     do {                                                                                           \
         if (arr) {                                                                                 \
             type *tmp_ = (type *)tmp;                                                              \
-            _Pragma("omp parallel for num_threads(nt) if (n > 20000)") for (long k = 0; k < n;     \
-                                                                            k++) tmp_[k] =         \
-                (arr)[nb->order[k]];                                                               \
-            memcpy((arr), tmp_, (size_t)n * sizeof(type));                                         \
+            _Pragma("omp parallel num_threads(nt) if (n > PARALLEL_GRAINS)")                       \
+            {                                                                                      \
+                _Pragma("omp for") for (long k = 0; k < n; k++) tmp_[k] = (arr)[nb->order[k]];     \
+                _Pragma("omp for") for (long k = 0; k < n; k++)(arr)[k] = tmp_[k];                 \
+            }                                                                                      \
         }                                                                                          \
     } while (0)
 
@@ -206,23 +226,23 @@ static GrStatus sort_grains(GrSim *sim, GrError *err)
     long nold = s->n;
     long nc = nb->ncells;
     int32_t *cs = nb->cell_start;
+    const int nt = sim->threads;
     memset(cs, 0, (size_t)(nc + 1) * sizeof *cs);
+    /* each grain's cell on the threads, their counts in one pass (the
+     * histogram's increments collide) */
+#pragma omp parallel for num_threads(nt) if (nold > PARALLEL_GRAINS)
     for (long i = 0; i < nold; i++) {
-        if (GR_GONE(s->pos[i])) {
-            nb->cellof[i] = -1;
-            continue;
-        }
-        long c = cell_of(nb, &s->pos[i]);
-        nb->cellof[i] = (int32_t)c;
-        cs[c + 1]++;
+        nb->cellof[i] = GR_GONE(s->pos[i]) ? -1 : (int32_t)cell_of(nb, &s->pos[i]);
+        nb->inverse[i] = -1;
     }
+    for (long i = 0; i < nold; i++)
+        cs[nb->cellof[i] + 1] += nb->cellof[i] >= 0;
     for (long c = 0; c < nc; c++)
         cs[c + 1] += cs[c];
     long n = cs[nc];
     /* scatter: order[new] = old, with cs[c] as the running cursor of cell c */
     for (long i = 0; i < nold; i++) {
         int32_t c = nb->cellof[i];
-        nb->inverse[i] = -1;
         if (c < 0)
             continue;
         nb->order[cs[c]++] = (int32_t)i;
@@ -231,10 +251,10 @@ static GrStatus sort_grains(GrSim *sim, GrError *err)
     for (long c = nc; c > 0; c--)
         cs[c] = cs[c - 1];
     cs[0] = 0;
+#pragma omp parallel for num_threads(nt) if (n > PARALLEL_GRAINS)
     for (long k = 0; k < n; k++)
         nb->inverse[nb->order[k]] = (int32_t)k;
 
-    int nt = sim->threads;
     void *tmp = rebuild_scratch(nb, (size_t)(n > 0 ? n : 1) * sizeof(GrV4));
     if (!tmp)
         return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the sort's buffer");
@@ -246,6 +266,7 @@ static GrStatus sort_grains(GrSim *sim, GrError *err)
     GATHER(int64_t, s->id);
     GATHER(int32_t, s->mat);
     s->n = n;
+#pragma omp parallel for num_threads(nt) if (n > PARALLEL_GRAINS)
     for (long k = 0; k < n; k++) {
         s->ref[3 * k] = (float)s->pos[k].x;
         s->ref[3 * k + 1] = (float)s->pos[k].y;
@@ -417,7 +438,7 @@ static void place_carries(GrSim *sim, const int32_t *buf, long region, int nt)
  * permutation: the slots are distinct), in place, following each chain
  * through slots that still hold a carry not yet moved; then clears every slot
  * that received none. live marks the slots that received one. */
-static void move_carries(GrNeigh *nb, long np)
+static void move_carries(GrNeigh *nb, long np, int nt)
 {
     const long nc = nb->ncarry;
     double *xi = nb->xi;
@@ -450,6 +471,7 @@ static void move_carries(GrNeigh *nb, long np)
             t = next;
         }
     }
+#pragma omp parallel for num_threads(nt) if (np > 8 * PARALLEL_GRAINS)
     for (long p = 0; p < np; p++)
         if (!nb->live[p])
             xi[3 * p] = xi[3 * p + 1] = xi[3 * p + 2] = 0.0;
@@ -530,7 +552,7 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
             memmove(nb->j + nb->start[i0], buf + (long)t * region, (size_t)used[t] * sizeof *nb->j);
     }
     if (sim->rotation)
-        move_carries(nb, np);
+        move_carries(nb, np, nt);
 #pragma omp parallel for schedule(static) num_threads(nt)
     for (long i = 0; i < n; i++)
         for (int32_t p = nb->start[i]; p < nb->start[i + 1]; p++)
