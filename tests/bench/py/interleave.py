@@ -11,7 +11,12 @@ measured here.
   landed on; the 2-thread speed is set against each CPU's and against their
   sum (the parallel efficiency, which does not depend on which CPU is the
   faster). All four must end in the same state hash.
-- sizes: the cost-against-size packings on 1 thread, all on CPU 0.
+- sizes: the cost-against-size packings on 1 thread, all on CPU 0, each
+  timed over the same steps of its evolution (the probe's --cycle: steps 10
+  to 110 from the packing, the scene started again as often as its total
+  needs), since a packing's contacts per grain change as it runs and the
+  force pass's cost with them; and once running freely, where the smaller
+  packings run many more steps than the largest, to show what that does.
 - threads by size: the larger packings on 1 thread on each CPU and on 2
   pinned threads, as for the timing scene.
 - copies: several copies of the 20,000-grain packing advancing one step per
@@ -37,6 +42,8 @@ THREAD_CONFIGS = ("1@0", "1@1", "2", "2@free")
 SIZE_BURST = 3e6       # 10 steps at 300,000 grains
 SIZE_TOTAL = 3e7
 SIZE_REPEATS = 2
+SIZE_CYCLE = 100       # timed steps per start of a packing's scene
+SIZE_WARM = 10         # untimed steps after each start (the first neighbour build)
 SIZE_THREAD_TOTAL = 1.5e7
 COPIES = 7             # of the 20,000-grain packing, beside the 300,000-grain one
 COPY_TOTAL = 6e6       # particle-steps per configuration: 300 steps of a copy, 20 of the large one
@@ -49,9 +56,9 @@ def find_probe(cli):
     return p if os.access(p, os.X_OK) else None
 
 
-def probe(exe, specs, burst, total, log):
+def probe(exe, specs, burst, total, log, extra=()):
     """Runs the probe; returns its bursts and its final states."""
-    cmd = [exe, "--burst", "%g" % burst, "--total", "%g" % total] + list(specs)
+    cmd = [exe, "--burst", "%g" % burst, "--total", "%g" % total] + list(extra) + list(specs)
     with open(log, "w") as so:
         subprocess.check_call(cmd, stdout=so, stderr=subprocess.STDOUT)
     rows = [json.loads(line) for line in open(log) if line.startswith("{")]
@@ -119,26 +126,47 @@ def size_scenes(args, d):
     return scenes
 
 
+def contacts_per_grain(bursts, nconf):
+    """Each configuration's grain-grain contacts per grain at its bursts' ends,
+    weighted by the bursts' particle-steps."""
+    num, den = [0.0] * nconf, [0.0] * nconf
+    for b in bursts:
+        if "contacts_per_grain" in b:
+            num[b["config"]] += b["contacts_per_grain"] * b["psteps"]
+            den[b["config"]] += b["psteps"]
+    return [x / y if y else None for x, y in zip(num, den)]
+
+
 def sizes(scenes, exe, d):
     ns = sorted(scenes)
     specs = [scenes[n] + ":1@0" for n in ns]
+    ref = ns.index(20000) if 20000 in ns else 0
     runs = []
-    for rep in range(SIZE_REPEATS):
-        bursts, states = probe(exe, specs, SIZE_BURST, SIZE_TOTAL,
-                               os.path.join(d, "sizes_%d.jsonl" % rep))
+    # the timed repeats over the same steps of every packing, then one free run
+    for rep in range(SIZE_REPEATS + 1):
+        cycled = rep < SIZE_REPEATS
+        extra = ["--cycle", str(SIZE_CYCLE), "--warm", str(SIZE_WARM)] if cycled else []
+        log = os.path.join(d, "sizes_%d.jsonl" % rep if cycled else "sizes_free.jsonl")
+        bursts, states = probe(exe, specs, SIZE_BURST, SIZE_TOTAL, log, extra)
         sp, rounds = speeds(bursts, len(ns))
-        ref = ns.index(20000) if 20000 in ns else 0
+        cg = contacts_per_grain(bursts, len(ns))
         runs.append({
+            "cycled": cycled,
             "speeds": dict(zip(map(str, ns), sp)),
             # cost per particle-step relative to 20,000 grains: > 1 is slower
             "cost_vs_20k": dict(zip(map(str, ns), (sp[ref] / s for s in sp))),
             "cost_vs_20k_rounds": {str(n): quartiles([r[ref] / r[k] for r in rounds])
                                    for k, n in enumerate(ns)},
+            "contacts_per_grain": dict(zip(map(str, ns), cg)),
+            "steps": {str(ns[st["config"]]): st["step"] for st in states},
+            "starts": {str(ns[st["config"]]): st.get("starts") for st in states},
             "rounds": len(rounds),
             "ns_per_pstep": pipe_ns(bursts, states, ns),
         })
-        print("interleaved sizes, repeat %d: cost per particle-step against 20k: %s"
-              % (rep + 1, ", ".join("%d %.2f" % (n, runs[-1]["cost_vs_20k"][str(n)]) for n in ns)))
+        print("interleaved sizes, %s: cost per particle-step against 20k: %s; contacts per "
+              "grain %s" % ("repeat %d" % (rep + 1) if cycled else "running freely",
+                            ", ".join("%d %.2f" % (n, runs[-1]["cost_vs_20k"][str(n)]) for n in ns),
+                            ", ".join("%d %.3f" % (n, c or 0) for n, c in zip(ns, cg))))
     return runs
 
 
@@ -248,7 +276,8 @@ def run(args, cli, timing_scene):
     d = os.path.join(args.out, "interleave")
     os.makedirs(d, exist_ok=True)
     res = {"burst_psteps": BURST, "configs": list(THREAD_CONFIGS),
-           "threads": threads(exe, timing_scene, d), "size_burst_psteps": SIZE_BURST}
+           "threads": threads(exe, timing_scene, d), "size_burst_psteps": SIZE_BURST,
+           "size_cycle": SIZE_CYCLE, "size_warm": SIZE_WARM}
     scenes = size_scenes(args, d)
     try:
         res["sizes"] = sizes(scenes, exe, d)

@@ -107,8 +107,8 @@ WHAT = {
                       "scatter, wall contacts",
     "run_block": "a sweep's scheduling of its operations",
     "gr_kick_drift": "a sweep's kicks and drift (or a single step's)",
-    "gr_sweep": "a sweep's scheduling of its operations, and its threads waiting on each "
-                "other at the cut",
+    "gr_sweep": "a sweep's scheduling of its operations, and its threads waiting for an "
+                "operation the other is running where the two meet",
     "forces": "force pass: contact test over the list's pairs, gather, scatter, wall contacts",
     "place_carries": "neighbour rebuild: finding each carried history's new pair",
     "move_carries": "neighbour rebuild: moving the carried histories into place",

@@ -298,6 +298,11 @@ def write(out, path):
              "itself holds (`granary run` prints it: grains, neighbour list, contact histories, "
              "scratch), from its own accounting of its allocations, which counts capacity never "
              "touched (the list's headroom), so it can exceed the RSS slope.\n")
+    w.append("The step counts differ between the sizes, so these runs also compare different "
+             "stages of the packings' evolution (a small packing relaxes and flows out over its "
+             "many more steps, and its contacts per grain fall): the cost per particle-step "
+             "against size over the same steps of every packing, measured in one process, is "
+             "under \"Ratios measured side by side in one process\".\n")
     w.append("| N | steps | LIGGGHTS 1 rank p-steps/s | LIGGGHTS 2 ranks | Granary 1 thread | "
              "Granary 2 threads | Granary/LIGGGHTS 1 core | peak RSS LIGGGHTS / Granary (MB) | "
              "RSS per grain LIGGGHTS / Granary (kB) | marginal kB per grain LIGGGHTS / Granary | "
@@ -448,7 +453,8 @@ def work_section(w, W, S):
            "single steps fetched about 7.5 lines, every line once per pass")
     w.append("From %s to %s grains the instructions per particle-step change by %s and the data "
              "references by %s: the engine does the same work per particle-step at every size "
-             "(no part of it grows with N). What grows is where the data comes from. At %s "
+             "(no part of it grows with N, over the same steps of every packing). What differs is "
+             "where the data comes from. At %s "
              "grains (a working set of %s MB) each particle-step fetches %s lines from memory, "
              "%s, where the smaller packings fetch none. Between the two, a working set near the "
              "cache's size (%s grains, %s MB) fits the simulated cache but only partly the real "
@@ -662,19 +668,57 @@ def interleave_section(w, I):
                         f(ideal / c, "%.2f")))
             w.append("")
     if sz:
+        cyc = [r for r in sz if r.get("cycled", True)]
+        free = [r for r in sz if not r.get("cycled", True)]
+        ns = sorted(sz[0]["speeds"], key=int)
         w.append("### Cost per particle-step against size\n")
         w.append("The cost-against-size packings on 1 thread, all on CPU 0, in bursts of about %s "
-                 "particle-steps; the cost per particle-step relative to 20,000 grains (above 1: "
-                 "slower), over whole repeats and round by round (quartiles):\n"
-                 % f(I.get("size_burst_psteps")))
-        ns = sorted(sz[0]["speeds"], key=int)
-        w.append("| repeat | " + " | ".join("N = %s" % n for n in ns) + " |")
+                 "particle-steps, each timed over the same steps of its evolution: steps %s to %s "
+                 "from the packing at rest, its scene started again (untimed: loading, the first "
+                 "%s steps with the first neighbour build) as often as its total needs "
+                 "(`probe_interleave --cycle`). A packing's contacts per grain change as it runs "
+                 "(it relaxes, then flows out) and the force pass's cost with them, so packings "
+                 "compared after different numbers of steps compare different work. The cost per "
+                 "particle-step relative to 20,000 grains (above 1: slower), over whole repeats "
+                 "and round by round (quartiles), and the grain-grain contacts per grain (at the "
+                 "bursts' ends):\n" % (f(I.get("size_burst_psteps")), f(I.get("size_warm")),
+                                       f((I.get("size_warm") or 0) + (I.get("size_cycle") or 0)),
+                                       f(I.get("size_warm"))))
+        w.append("| | " + " | ".join("N = %s" % n for n in ns) + " |")
         w.append("|---|" + "---|" * len(ns))
-        for k, r in enumerate(sz):
-            w.append("| %d | " % (k + 1) + " | ".join(
+        for k, r in enumerate(cyc):
+            w.append("| repeat %d | " % (k + 1) + " | ".join(
                 _with_quartiles(r["cost_vs_20k"][n], r["cost_vs_20k_rounds"][n], "%.2f")
                 for n in ns) + " |")
+        cg = lambda r, n: (r.get("contacts_per_grain") or {}).get(n)
+        if cyc and all(cg(cyc[0], n) for n in ns):
+            w.append("| contacts per grain | " + " | ".join(
+                f(float(np.mean([cg(r, n) for r in cyc])), "%.2f") for n in ns) + " |")
+        for r in free:
+            w.append("| running freely | " + " | ".join(
+                _with_quartiles(r["cost_vs_20k"][n], r["cost_vs_20k_rounds"][n], "%.2f")
+                for n in ns) + " |")
+            if all(cg(r, n) for n in ns):
+                w.append("| contacts per grain, running freely (steps run) | " + " | ".join(
+                    "%s (%s)" % (f(cg(r, n), "%.2f"), f((r.get("steps") or {}).get(n)))
+                    for n in ns) + " |")
         w.append("")
+        if cyc and free and all(cg(cyc[0], n) for n in ("20000", "300000")):
+            c_cost = float(np.mean([r["cost_vs_20k"]["300000"] for r in cyc]))
+            c_cont = float(np.mean([cg(r, "300000") / cg(r, "20000") for r in cyc]))
+            fr = free[0]
+            w.append("Over the same steps the 300,000-grain column costs %sx per particle-step what "
+                     "the 20,000-grain one costs, and holds %sx its contacts per grain (a taller "
+                     "column is more compressed): the cost divided by the contacts is %sx. "
+                     "Running freely, "
+                     "the 20,000-grain packing runs %s steps where the large one runs %s: it "
+                     "relaxes and flows out meanwhile, to %s contacts per grain against %s, and "
+                     "the large packing then looks %sx as costly. Earlier bench versions compared "
+                     "the sizes that way.\n" % (
+                         f(c_cost, "%.2f"), f(c_cont, "%.2f"), f(c_cost / c_cont, "%.2f"),
+                         f(fr["steps"].get("20000")),
+                         f(fr["steps"].get("300000")), f(cg(fr, "20000"), "%.2f"),
+                         f(cg(fr, "300000"), "%.2f"), f(fr["cost_vs_20k"]["300000"], "%.2f")))
     copies_section(w, I.get("copies") or {}, sz)
     threads_by_size_section(w, I.get("threads_by_size") or {}, th)
     sweeps_section(w, I.get("sweeps") or [])
@@ -708,7 +752,8 @@ def copies_section(w, C, sz):
     if not C or not C.get("copy_speed"):
         return
     nc = C["copies"]
-    last = sz[-1] if sz else {}
+    cyc = [r for r in sz if r.get("cycled", True)]
+    last = cyc[-1] if cyc else {}
     ns = last.get("ns_per_pstep") or {}
     w.append("### Where the larger packings' cost comes from\n")
     text = ("The same process then runs %d copies of the 20,000-grain packing and the "
@@ -725,23 +770,21 @@ def copies_section(w, C, sz):
                  f((last.get("speeds") or {}).get("20000"))))
     r = C["large_speed"] / C["copy_speed"]
     if 0.9 <= r <= 1.1:
-        text += (" A step of the small packing whose data has left the cache costs what a step "
-                 "of the large one costs: the rise of the cost with N is where the data comes "
-                 "from, not the work per particle-step (which the cachegrind counts above show "
-                 "flat).")
+        text += (" One step per turn, neither can sweep: a single step of the small packing "
+                 "whose data has left the cache costs what a single step of the large one costs, "
+                 "so for single steps the rise of the cost with N is where the data comes from "
+                 "(the cachegrind counts above show the same instructions per particle-step); "
+                 "the sweeps take most of it (below).")
     w.append(text + "\n")
     a, b = ns.get("20000") or {}, ns.get("300000") or {}
     if a.get("forces") and b.get("forces") and a.get("integrate") and b.get("integrate"):
-        flat = b["integrate"] < 1.1 * a["integrate"]
-        w.append("Per part, from 20,000 to 300,000 grains (the last repeat of the cost against "
-                 "size, ns per particle-step): the force pass %s to %s (%s), the integration %s "
-                 "to %s (%s). The force pass reaches each grain's neighbours across two layers of "
-                 "cells%s; the integration walks the records in order, which the hardware "
-                 "prefetches.\n" % (
+        w.append("Per part, from 20,000 to 300,000 grains (the last timed repeat of the cost "
+                 "against size, ns per particle-step): the force pass %s to %s (%s), the "
+                 "integration %s to %s (%s). The force pass holds the contacts' work, which grows "
+                 "with the contacts per grain; the integration's is the same per grain.\n" % (
                      f(a["forces"], "%.1f"), f(b["forces"], "%.1f"),
                      f(b["forces"] / a["forces"], "%.2fx"), f(a["integrate"], "%.1f"),
-                     f(b["integrate"], "%.1f"), f(b["integrate"] / a["integrate"], "%.2fx"),
-                     " and pays the rise" if flat else ""))
+                     f(b["integrate"], "%.1f"), f(b["integrate"] / a["integrate"], "%.2fx")))
 
 
 def threads_by_size_section(w, T, th):
@@ -803,10 +846,13 @@ def profile_section(w, P, G, L):
         sc = {k: ratio(v, g2["parts_s"].get(k)) for k, v in g1["parts_s"].items()
               if v > 0.05 and k != "walls"}
         w.append("Each part's speed-up from 1 to 2 threads on the timing run (the fastest run of "
-                 "each): %s. The force pass is split into blocks of slabs of about equal work "
-                 "(weighted by each thread's measured speed), one per thread, with no barrier "
-                 "inside; the integration is the same blocks' grains, whose counts are not equal "
-                 "when the forces are, plus a serial tail (exits, the piston); the rebuild has "
+                 "each): %s. In a sweep the two threads share the slabs as they come: each lists "
+                 "every slab's operations, one from the bottom, one from the top, and takes the "
+                 "next that is ready unless the other took it, so they meet wherever their speeds "
+                 "bring them. A single step splits the force pass into blocks of slabs of about "
+                 "equal work (weighted by each thread's measured speed), one per thread, with no "
+                 "barrier inside, and the integration into the same blocks' grains, plus a serial "
+                 "tail (exits, the piston). The rebuild has "
                  "serial steps (the counting sort's prefix sums, moving the carried histories) and "
                  "scales least. Between the parts the other thread waits (the OpenMP runtime's "
                  "thread-seconds below).\n"
@@ -843,7 +889,8 @@ def profile_section(w, P, G, L):
         fp = ratio(t2.get(fk), t1.get(fk))
         kk = ratio(t2.get(kf), t1.get(kf))
         omp = t2.get("OpenMP runtime (threads waiting at joins)", 0.0)
-        cut = t2.get("gr_sweep", 0.0) - t1.get("gr_sweep", 0.0)  # the sweeps' waits at the cut
+        # the sweeps' waits for operations the other thread is running where the two meet
+        cut = t2.get("gr_sweep", 0.0) - t1.get("gr_sweep", 0.0)
         extra = sum(t2.values()) - sum(t1.values())
         slower = sum(max(0.0, t2.get(k, 0.0) - t1.get(k, 0.0)) for k in names
                      if not k.startswith("OpenMP") and k != "gr_sweep")
@@ -852,17 +899,19 @@ def profile_section(w, P, G, L):
                  "(one thread done with its share while the other finishes: a sweep of up to 6 "
                  "steps ends in one join, a single step in two, a step takes about 0.5 ms on "
                  "2 threads, and the rebuild's serial steps leave the other thread idle), %s "
-                 "waiting inside the sweeps for the other block's operations at the cut. "
+                 "waiting inside the sweeps for an operation the other thread is running where "
+                 "the two meet. "
                  "Of the other %s, most are the passes that walk the grains' records and the "
                  "pair list running slower per thread (the force pass's contact test, gather "
                  "and scatter %sx, the kicks and drift %sx), while the contact law, arithmetic "
                  "on data in cache, takes %sx: each thread's share of the records and the list "
                  "(about 2.2 MB at 7,000 grains) is larger than its core's 1 MB L2, so every "
-                 "step fetches it again from the shared cache. Recording each pass's busy time per "
-                 "thread shows what the waiting is: not a cut in the wrong place (keeping the cuts "
-                 "even between rebuilds evened the totals and left the waiting as it was) but each "
-                 "pass's own noise on this shared machine, a few percent of a pass either way, and "
-                 "now and then a millisecond when a core is taken away (tests/bench/CHANGES.md).\n"
+                 "step fetches it again from the shared cache. A cut between the threads' slabs fixed "
+                 "at each rebuild, as the sweeps had before, left one thread waiting at it at every "
+                 "step whenever the other ran faster for a while (each pass's noise on this shared "
+                 "machine is a few percent either way, and now and then a core is taken away for "
+                 "a millisecond); sharing the slabs as they come took most of that waiting "
+                 "(tests/bench/CHANGES.md).\n"
                  % (f(extra, "%.2f"), f(omp, "%.2f"), f(cut, "%.2f"), f(slower, "%.2f"),
                     f(fp, "%.2f"), f(kk, "%.2f"), f(law, "%.2f")))
 
@@ -895,8 +944,8 @@ def memory_section(w, M, S):
     if ws and cliff:
         w.append("The engine's working set in the cost-against-size runs (its own count): %s. One "
                  "thread's rate falls once its buffer reaches %s MB, where it no longer fits the "
-                 "shared cache, and the force pass's cost per particle-step rises across the same "
-                 "sizes: beyond them the records and the list come from memory at every step, and "
-                 "what the force pass fetches for each pair depends on the pair's grains, so the "
-                 "prefetchers hide only part of the wait.\n" % (", ".join(ws), f(cliff / 2 ** 20, "%.3g")))
+                 "shared cache: beyond that size a single step brings the records and the list "
+                 "from memory twice (the kicks, then the force pass), which the sweeps of several "
+                 "steps per pass take most of (\"Sweeps against single steps\", above).\n"
+                 % (", ".join(ws), f(cliff / 2 ** 20, "%.3g")))
 
