@@ -34,8 +34,8 @@
  * of work misjudged, costs no waiting. Each waits only on the other's flags
  * near where they meet (one release store per operation, no barrier, no
  * atomics in the loops). Each thread runs the operation of its most lagging
- * step that is ready, else of the next, so the
- * slabs in hand at once stay few. More blocks: single steps. */
+ * step that is ready, else of the next, so the slabs in hand at once stay
+ * few. More than two threads: single steps. */
 #include <math.h>
 #include <stdatomic.h>
 #include <stdlib.h>
@@ -119,9 +119,9 @@ size_t gr_sweep_bytes(const GrSim *sim)
            4 * GR_MAX_SLABS * sizeof(int16_t);
 }
 
-/* One step's operations of the block [k0, k1), upwards or downwards: each I
- * in slab order, each P as soon as the operations of its own block it needs
- * are listed (those of the other block are waited for when it runs). */
+/* One step's operations of the slabs [k0, k1) (a sweep lists them all, for
+ * each of its threads), upwards or downwards: each I in slab order, each P
+ * as soon as the operations it needs within [k0, k1) are listed. */
 int gr_sweep_sequence(int16_t *seq, int k0, int k1, int down)
 {
     int n = 0;
