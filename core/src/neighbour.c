@@ -679,32 +679,32 @@ static void assign_owners(GrSim *sim)
     nb->own[nt] = ns;
     if (nt == 1)
         return;
-    double cost[GR_MAX_SLABS + 2], grain_cost[GR_MAX_SLABS + 2];
+    /* [k][0]: the kicks, [k][1]: the forces (the sweeps weigh their
+     * threads' work by the same costs) */
+    double(*cost)[2] = nb->slab_cost;
     for (int k = 0; k < ns; k++) {
         int32_t g0 = nb->slab_start[k], g1 = nb->slab_start[k + 1];
         long live = 0;
         if (nb->live)
             for (int32_t p = nb->start[g0]; p < nb->start[g1]; p++)
                 live += nb->live[p];
-        grain_cost[k] = 1.5 * (double)(g1 - g0);
-        cost[k] = (double)(nb->start[g1] - nb->start[g0]) + 4.5 * (double)live +
-                  6.0 * (double)(nb->slab_hit_start[k + 1] - nb->slab_hit_start[k]);
-        nb->slab_cost[k][0] = grain_cost[k];
-        nb->slab_cost[k][1] = cost[k];
+        cost[k][0] = 1.5 * (double)(g1 - g0);
+        cost[k][1] = (double)(nb->start[g1] - nb->start[g0]) + 4.5 * (double)live +
+                     6.0 * (double)(nb->slab_hit_start[k + 1] - nb->slab_hit_start[k]);
     }
     if (nt == 2) {
         /* sums below and above each cut: forces, kicks */
         double tot[2] = {0, 0};
         for (int k = 0; k < ns; k++) {
-            tot[0] += cost[k];
-            tot[1] += grain_cost[k];
+            tot[0] += cost[k][1];
+            tot[1] += cost[k][0];
         }
         const double s0 = nb->speed[0], s1 = nb->speed[1];
         double lo[2] = {0, 0}, best = INFINITY, best_lo = 0.0;
         int best_m = ns / 2;
         for (int m = 1; m < ns; m++) {
-            lo[0] += cost[m - 1];
-            lo[1] += grain_cost[m - 1];
+            lo[0] += cost[m - 1][1];
+            lo[1] += cost[m - 1][0];
             double w =
                 fmax(lo[0] / s0, (tot[0] - lo[0]) / s1) + fmax(lo[1] / s0, (tot[1] - lo[1]) / s1);
             if (w < best) {
@@ -721,7 +721,7 @@ static void assign_owners(GrSim *sim)
     double prefix[GR_MAX_SLABS + 2], total = 0.0;
     prefix[0] = 0.0;
     for (int k = 0; k < ns; k++) {
-        total += cost[k] + grain_cost[k];
+        total += cost[k][1] + cost[k][0];
         prefix[k + 1] = total;
     }
     double speed_sum = 0.0, speed_below = 0.0;

@@ -349,20 +349,23 @@ GrStatus gr_particles_emit(GrSim *sim, const GrObserver *obs, GrError *err);
 
 /* step.c */
 GrStatus gr_step(GrSim *sim, GrError *err);
-/* The errors that stop a step: a grain through the base plate outside the
- * orifice, an overlap beyond the limit (sim->max_overlap and its grain). */
+/* The error that stops a step when a grain went through the base plate
+ * outside the orifice; after a force pass, the error when its largest overlap
+ * (sim->max_overlap and its grain) is beyond the limit, else that overlap
+ * kept in the stage's largest. */
 GrStatus gr_escape_error(GrSim *sim, long grain, GrError *err);
-GrStatus gr_overlap_error(GrSim *sim, GrError *err);
+GrStatus gr_overlap_check(GrSim *sim, GrError *err);
 
 /* sweep.c: up to k steps in one sweep over the slabs, the same operations as
- * k calls of gr_step; *done: how many steps it ran (1 when it fell back to
- * gr_step: a rebuild may come within k steps, a piston, more than two
- * blocks). The caller makes sure nothing reads the state between them. */
+ * k calls of gr_step; *done: how many steps it ran (fewer when a rebuild may
+ * come within k steps; 1 when it fell back to gr_step: a rebuild due, a field
+ * step, more than two threads). The caller makes sure nothing reads the state
+ * between them. */
 GrStatus gr_sweep(GrSim *sim, int k, int *done, GrError *err);
 void gr_sweep_free(GrSim *sim);
-/* One step's operations of the block of slabs [k0, k1) in the order its
- * thread runs them (upwards, or downwards when down), as slab * 2 + op (op 0
- * the kicks and drift, 1 the pairs and walls); returns their number. */
+/* One step's operations of the slabs [k0, k1) in the order a thread tries
+ * them (upwards, or downwards when down), as slab * 2 + op (op 0 the kicks
+ * and drift, 1 the pairs and walls); returns their number. */
 int gr_sweep_sequence(int16_t *seq, int k0, int k1, int down);
 size_t gr_sweep_bytes(const GrSim *sim);
 double gr_wall_seconds(void);

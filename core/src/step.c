@@ -31,8 +31,13 @@ GrStatus gr_escape_error(GrSim *sim, long grain, GrError *err)
                         (long long)sim->s.id[grain]);
 }
 
-GrStatus gr_overlap_error(GrSim *sim, GrError *err)
+GrStatus gr_overlap_check(GrSim *sim, GrError *err)
 {
+    if (sim->max_overlap <= sim->overlap_limit) {
+        if (sim->max_overlap > sim->run.max_overlap_acc)
+            sim->run.max_overlap_acc = sim->max_overlap;
+        return GR_OK;
+    }
     long g = sim->max_overlap_grain;
     return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
                         "stage %s, step %ld, t = %.9g s: grain %lld overlaps by %.3g%% of "
@@ -64,10 +69,9 @@ GrStatus gr_step(GrSim *sim, GrError *err)
     double t2 = gr_wall_seconds();
     gr_forces(sim);
     double t3 = gr_wall_seconds();
-    if (sim->max_overlap > sim->overlap_limit)
-        return gr_overlap_error(sim, err);
-    if (sim->max_overlap > sim->run.max_overlap_acc)
-        sim->run.max_overlap_acc = sim->max_overlap;
+    st = gr_overlap_check(sim, err);
+    if (st != GR_OK)
+        return st;
     st = gr_integrate_second(sim, err);
     if (st != GR_OK)
         return st;

@@ -297,6 +297,28 @@ static void run_block(GrSim *sim, GrSweep *w, int b, int k, long epoch)
     w->op_work[b] = work;
 }
 
+/* What a sweep needs from each neighbour list: its threads' lists of the
+ * operations, and the slabs holding the piston's wall hits (none near it:
+ * the top one). */
+static void plan(GrSim *sim, GrSweep *w)
+{
+    const GrNeigh *nb = &sim->nb;
+    w->nseq = gr_sweep_sequence(w->seq[0], 0, nb->nslab, 0);
+    gr_sweep_sequence(w->seq[1], 0, nb->nslab, 1);
+    w->pslab0 = nb->nslab;
+    w->pslab1 = -1;
+    for (int q = 0; q < nb->nslab && sim->piston.active; q++)
+        for (long h = nb->slab_hit_start[q]; h < nb->slab_hit_start[q + 1]; h++)
+            if (nb->hits[h].wall == sim->piston.wall) {
+                w->pslab0 = q < w->pslab0 ? q : w->pslab0;
+                w->pslab1 = q;
+                break;
+            }
+    if (sim->piston.active && w->pslab1 < 0)
+        w->pslab0 = w->pslab1 = nb->nslab - 1;
+    w->seq_rebuild = nb->rebuilds;
+}
+
 /* Whether k steps can go without a rebuild. The largest displacement since
  * the last one grows by dt |v| per step; the largest speed is taken to grow
  * from the last drift's v as it grew over the last step (dv, at least
@@ -339,10 +361,9 @@ static GrStatus account(GrSim *sim, GrSweep *w, int k, GrError *err)
             return gr_escape_error(sim, d.esc - 1, err);
         overrun |= d.dmax > half * half || (sim->piston.active && w->pdisp[t] > half);
         gr_slab_stats_done(sim, w->stat[t]);
-        if (sim->max_overlap > sim->overlap_limit)
-            return gr_overlap_error(sim, err);
-        if (sim->max_overlap > sim->run.max_overlap_acc)
-            sim->run.max_overlap_acc = sim->max_overlap;
+        st = gr_overlap_check(sim, err);
+        if (st != GR_OK)
+            return st;
         /* (a state that turned non-finite stays so: the check sees it now) */
         if (sim->piston.active && t + 1 < k && w->pbad[t])
             return gr_piston_check(sim, sim->run.step + 1, sim->run.time + sim->dt, err);
@@ -370,32 +391,18 @@ GrStatus gr_sweep(GrSim *sim, int k, int *ran, GrError *err)
     GrSweep *w = NULL;
     if (k > sim->sweep_steps)
         k = sim->sweep_steps;
+    const int can = k >= 2 && !sim->sweep_off && !sim->force_rebuild && !sim->want_virial &&
+                    nt <= 2 && nb->nslab >= 2;
     /* as many of the k steps as the list's reach allows: the steps before a
      * rebuild go in shorter sweeps rather than one by one */
-    while (k >= 2 && !within_reach(sim, k))
+    while (can && k >= 2 && !within_reach(sim, k))
         k--;
-    if (k < 2 || sim->sweep_steps < 2 || sim->sweep_off || sim->force_rebuild || sim->want_virial ||
-        nt > 2 || nb->nslab < 2 || !(w = sweep_get(sim))) {
+    if (!can || k < 2 || !(w = sweep_get(sim))) {
         *ran = 1;
         return gr_step(sim, err);
     }
-    if (w->seq_rebuild != nb->rebuilds) {
-        w->nseq = gr_sweep_sequence(w->seq[0], 0, nb->nslab, 0);
-        gr_sweep_sequence(w->seq[1], 0, nb->nslab, 1);
-        w->seq_rebuild = nb->rebuilds;
-    }
-    /* the slabs holding the piston's hits (none near it: the top one) */
-    w->pslab0 = nb->nslab;
-    w->pslab1 = -1;
-    for (int q = 0; q < nb->nslab && sim->piston.active; q++)
-        for (long h = nb->slab_hit_start[q]; h < nb->slab_hit_start[q + 1]; h++)
-            if (nb->hits[h].wall == sim->piston.wall) {
-                w->pslab0 = q < w->pslab0 ? q : w->pslab0;
-                w->pslab1 = q;
-                break;
-            }
-    if (sim->piston.active && w->pslab1 < 0)
-        w->pslab0 = w->pslab1 = nb->nslab - 1;
+    if (w->seq_rebuild != nb->rebuilds) /* (the piston's activation forces a rebuild) */
+        plan(sim, w);
     w->ptime[0] = sim->run.time;
     for (int t = 0; t < k; t++)
         w->ptime[t + 1] = w->ptime[t] + sim->dt; /* as the clock adds it */

@@ -65,6 +65,11 @@ def probe(exe, specs, burst, total, log, extra=()):
     return [r for r in rows if "round" in r], [r for r in rows if "state_hash" in r]
 
 
+def same_bits(states):
+    """Whether every configuration ended at the same step in the same state."""
+    return len({s["state_hash"] for s in states}) == 1 and len({s["step"] for s in states}) == 1
+
+
 def speeds(bursts, nconf):
     """Particle-steps per second of each configuration over all its bursts,
     and each round's speeds (the rounds in which every configuration ran)."""
@@ -102,8 +107,7 @@ def threads(exe, scene, d):
             "rounds": len(rounds),
             # each configuration's pipeline seconds over its timed bursts
             "pipe_seconds": {c: st.get("pipe_seconds") for c, st in zip(THREAD_CONFIGS, states)},
-            "same_bits": len({s["state_hash"] for s in states}) == 1
-                         and len({s["step"] for s in states}) == 1,
+            "same_bits": same_bits(states),
         })
         print("interleaved threads, repeat %d: 1 thread %.3g (cpu0) %.3g (cpu1), 2 threads %.3g "
               "pinned %.3g free; efficiency %.3f pinned, %.3f free"
@@ -159,7 +163,6 @@ def sizes(scenes, exe, d):
                                    for k, n in enumerate(ns)},
             "contacts_per_grain": dict(zip(map(str, ns), cg)),
             "steps": {str(ns[st["config"]]): st["step"] for st in states},
-            "starts": {str(ns[st["config"]]): st.get("starts") for st in states},
             "rounds": len(rounds),
             "ns_per_pstep": pipe_ns(bursts, states, ns),
         })
@@ -196,8 +199,7 @@ def threads_by_size(scenes, exe, d):
             "speeds": {"1@0": c0, "1@1": c1, "2": two},
             "efficiency": two / (c0 + c1),
             "efficiency_rounds": quartiles([r[2] / (r[0] + r[1]) for r in rounds]),
-            "same_bits": len({s["state_hash"] for s in states}) == 1
-                         and len({s["step"] for s in states}) == 1,
+            "same_bits": same_bits(states),
         }
         print("interleaved threads at %d grains: 1 thread %.3g (cpu0) %.3g (cpu1), 2 threads "
               "%.3g; efficiency %.3f" % (n, c0, c1, two, out[str(n)]["efficiency"]))
@@ -246,8 +248,7 @@ def sweeps(scenes, timing_scene, exe, d):
             "gain_rounds": quartiles([r[1] / r[0] for r in rounds]),
             "sweeps": [s.get("sweeps") for s in states],
             "overruns": [s.get("sweep_overruns") for s in states],
-            "same_bits": len({s["state_hash"] for s in states}) == 1
-                         and len({s["step"] for s in states}) == 1,
+            "same_bits": same_bits(states),
         })
         print("interleaved sweeps, %s: single steps %.3g, sweeps %.3g (%.2fx)"
               % (label, single, swept, swept / single))

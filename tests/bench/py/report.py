@@ -686,18 +686,20 @@ def interleave_section(w, I):
                                        f(I.get("size_warm"))))
         w.append("| | " + " | ".join("N = %s" % n for n in ns) + " |")
         w.append("|---|" + "---|" * len(ns))
-        for k, r in enumerate(cyc):
-            w.append("| repeat %d | " % (k + 1) + " | ".join(
+
+        def cost_row(label, r):
+            w.append("| %s | " % label + " | ".join(
                 _with_quartiles(r["cost_vs_20k"][n], r["cost_vs_20k_rounds"][n], "%.2f")
                 for n in ns) + " |")
+
+        for k, r in enumerate(cyc):
+            cost_row("repeat %d" % (k + 1), r)
         cg = lambda r, n: (r.get("contacts_per_grain") or {}).get(n)
         if cyc and all(cg(cyc[0], n) for n in ns):
             w.append("| contacts per grain | " + " | ".join(
                 f(float(np.mean([cg(r, n) for r in cyc])), "%.2f") for n in ns) + " |")
         for r in free:
-            w.append("| running freely | " + " | ".join(
-                _with_quartiles(r["cost_vs_20k"][n], r["cost_vs_20k_rounds"][n], "%.2f")
-                for n in ns) + " |")
+            cost_row("running freely", r)
             if all(cg(r, n) for n in ns):
                 w.append("| contacts per grain, running freely (steps run) | " + " | ".join(
                     "%s (%s)" % (f(cg(r, n), "%.2f"), f((r.get("steps") or {}).get(n)))
