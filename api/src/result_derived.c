@@ -1,21 +1,17 @@
 /* /derived of the result file, written by gr_result_finish: the flow rate Q(t)
  * and Q(h) of the discharge stage, the column height, and the summary scalars
- * (steady Q, Q/Q_B, onset height h', discharge time). Everything is read back
- * from the file rather than kept in memory, so a resumed run derives from the
- * same records as an uninterrupted one. */
+ * (the plateau's steady Q and Q/Q_B, the onset height h', the discharge time),
+ * measured by result_flow.c as every reader measures them. Everything is read
+ * back from the file rather than kept in memory, so a resumed run derives from
+ * the same records as an uninterrupted one. */
 #include "result_internal.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "granary/measure.h"
 #include "h5util.h"
-
-/* Onset detection: q must exceed the steady rate by this fraction; the last
- * TAIL_FRACTION of the samples (the silo emptying) are ignored. */
-#define ONSET_RISE 0.1
-#define TAIL_FRACTION 0.05
+#include "result_flow.h"
 
 typedef struct Discharge {
     long begin_step, end_step; /* end -1: open */
@@ -75,7 +71,7 @@ static double attr_or_nan(hid_t obj, const char *name)
 
 typedef struct Series {
     long n;
-    double *t, *discharged, *in_silo, *q, *h;
+    double *t, *discharged, *in_silo;
 } Series;
 
 static void series_free(Series *s)
@@ -83,8 +79,6 @@ static void series_free(Series *s)
     free(s->t);
     free(s->discharged);
     free(s->in_silo);
-    free(s->q);
-    free(s->h);
 }
 
 /* The discharge's samples: time, discharged since the discharge began, grains
@@ -112,9 +106,7 @@ static GrStatus load_series(hid_t file, const Discharge *d, Series *s, GrError *
         s->t = malloc(n * sizeof(double));
         s->discharged = malloc(n * sizeof(double));
         s->in_silo = malloc(n * sizeof(double));
-        s->q = malloc(n * sizeof(double));
-        s->h = malloc(n * sizeof(double));
-        if (!s->t || !s->discharged || !s->in_silo || !s->q || !s->h)
+        if (!s->t || !s->discharged || !s->in_silo)
             st = gr_error_set(err, GR_ERR_NOMEM, NULL, "no memory for the derived series");
     }
     long first = -1;
@@ -137,34 +129,46 @@ static GrStatus load_series(hid_t file, const Discharge *d, Series *s, GrError *
     return st;
 }
 
-static GrStatus write_derived(hid_t file, const Series *s, double steady, double beverloo,
-                              double onset, double discharge_time, GrError *err)
+static GrStatus write_derived(hid_t file, const GrFlowSeries *f, double beverloo,
+                              double discharge_time, GrError *err)
 {
     hid_t g = h5u_group(file, "/derived", err);
     if (g < 0)
         return GR_ERR_IO;
-    hsize_t n = (hsize_t)s->n;
+    hsize_t n = (hsize_t)f->n;
     GrStatus st = GR_OK;
     hid_t fr = h5u_group(g, "flow_rate", err);
     hid_t fh = fr >= 0 ? h5u_group(g, "flow_vs_height", err) : H5I_INVALID_HID;
     if (fr < 0 || fh < 0)
         st = GR_ERR_IO;
     if (st == GR_OK)
-        st = h5u_write_1d(fr, "time", H5T_NATIVE_DOUBLE, n, s->t, "s", err);
+        st = h5u_write_1d(fr, "time", H5T_NATIVE_DOUBLE, n, f->t, "s", err);
     if (st == GR_OK)
-        st = h5u_write_1d(fr, "value", H5T_NATIVE_DOUBLE, n, s->q, "s-1", err);
+        st = h5u_write_1d(fr, "value", H5T_NATIVE_DOUBLE, n, f->q, "s-1", err);
     if (st == GR_OK)
-        st = h5u_write_1d(g, "column_height", H5T_NATIVE_DOUBLE, n, s->h, "m", err);
+        st = h5u_write_1d(g, "column_height", H5T_NATIVE_DOUBLE, n, f->h, "m", err);
     if (st == GR_OK &&
         (H5Lcreate_hard(g, "column_height", fh, "height", H5P_DEFAULT, H5P_DEFAULT) < 0 ||
          H5Lcreate_hard(g, "flow_rate/value", fh, "rate", H5P_DEFAULT, H5P_DEFAULT) < 0))
         st = gr_error_set(err, GR_ERR_IO, NULL, "HDF5: cannot link /derived/flow_vs_height");
-    double ratio = beverloo > 0.0 ? steady / beverloo : NAN;
-    const char *names[] = {"steady_rate", "beverloo_rate", "steady_over_beverloo", "onset_height",
-                           "discharge_time"};
-    double values[] = {steady, beverloo, ratio, onset, discharge_time};
-    for (int i = 0; i < 5 && st == GR_OK; i++)
+    const GrFlowAnalysis *a = &f->a;
+    double ratio = beverloo > 0.0 ? a->steady_rate / beverloo : NAN;
+    const char *names[] = {"steady_rate",   "beverloo_rate", "steady_over_beverloo",
+                           "onset_height",  "onset_time",    "plateau_level",
+                           "plateau_noise", "discharge_time"};
+    double values[] = {a->steady_rate,   beverloo,      ratio,
+                       a->onset_height,  a->onset_time, a->plateau_level,
+                       a->plateau_noise, discharge_time};
+    for (int i = 0; i < 8 && st == GR_OK; i++)
         st = h5u_attr_double(g, names[i], values[i], err);
+    if (st == GR_OK)
+        st = h5u_attr_i64(g, "has_plateau", a->has_plateau, err);
+    if (st == GR_OK)
+        st = h5u_attr_str(g, "onset_height_definition", gr_def_onset, err);
+    if (st == GR_OK)
+        st = h5u_attr_str(g, "steady_rate_definition", gr_def_steady, err);
+    if (st == GR_OK)
+        st = h5u_attr_str(g, "column_height_definition", gr_def_column_height, err);
     if (st == GR_OK)
         st = h5u_attr_str(g, "status", "complete", err);
     if (fh >= 0)
@@ -197,20 +201,18 @@ GrStatus gr_result_derived_write(GrResultWriter *w, GrError *err)
     Series s = {0};
     if (d.found && (st = load_series(w->file, &d, &s, err)) != GR_OK)
         return st;
-    double steady = NAN, onset = NAN, duration = NAN; /* NaN: no discharge was measured */
-    if (s.n > 0) {
-        gr_flow_rate_series(s.t, s.discharged, s.n, window > 0 ? window : 0.0, s.q);
-        /* Column height for the mean grain: a monodisperse estimate. */
-        double vgrain = 3.14159265358979323846 / 6.0 * dg * dg * dg;
-        for (long i = 0; i < s.n; i++)
-            s.h[i] = gr_column_height(s.in_silo[i], vgrain, phi, rs);
-        steady = gr_flow_steady_rate(s.t, s.discharged, s.n, 0.2, 0.8);
-        long tail = (long)(TAIL_FRACTION * (double)s.n);
-        onset = gr_flow_onset_height(s.h, s.q, s.n, steady, ONSET_RISE, tail);
+    GrFlowSeries f;
+    double duration = NAN; /* NaN: no discharge was measured */
+    st = gr_flow_series_make(s.t, s.discharged, s.in_silo, s.n, dg, phi, rs,
+                             window > 0 ? window : 0.0, &f, err);
+    if (st == GR_OK && s.n > 0) {
         double end = d.end_step >= 0 ? d.end_time : s.t[s.n - 1];
         duration = end - d.begin_time;
     }
-    st = write_derived(w->file, &s, steady, beverloo, onset, duration, err);
     series_free(&s);
+    if (st != GR_OK)
+        return st;
+    st = write_derived(w->file, &f, beverloo, duration, err);
+    gr_flow_series_free(&f);
     return st;
 }

@@ -358,11 +358,12 @@ int rv_attr_string(hid_t file, const char *obj, const char *name, char *buf, siz
 void rv_packing_load(hid_t file, RvPacking *p)
 {
     static const char *names[] = {
-        "grains",      "fill_height", "bulk_density",   "solid_fraction", "beverloo_rate",
-        "piston_mass", "silo_radius", "orifice_radius", "base_z",         "grain_diameter"};
-    double *dst[] = {&p->grains,        &p->fill_height,   &p->bulk_density, &p->solid_fraction,
-                     &p->beverloo_rate, &p->piston_mass,   &p->silo_radius,  &p->orifice_radius,
-                     &p->base_z,        &p->grain_diameter};
+        "grains",        "fill_height",    "bulk_density", "solid_fraction",
+        "beverloo_rate", "piston_mass",    "w_d",          "overweight",
+        "silo_radius",   "orifice_radius", "base_z",       "grain_diameter"};
+    double *dst[] = {&p->grains,        &p->fill_height,    &p->bulk_density, &p->solid_fraction,
+                     &p->beverloo_rate, &p->piston_mass,    &p->w_d,          &p->overweight,
+                     &p->silo_radius,   &p->orifice_radius, &p->base_z,       &p->grain_diameter};
     for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
         *dst[i] = NAN;
         rv_attr_double(file, "/packing", names[i], dst[i]);

@@ -55,7 +55,8 @@ GrStatus rv_read_snapshot(hid_t file, const char *name, long s, const RvFields *
 
 /* The packing and geometry attributes of /packing (NaN when absent). */
 typedef struct RvPacking {
-    double grains, fill_height, bulk_density, solid_fraction, beverloo_rate, piston_mass;
+    double grains, fill_height, bulk_density, solid_fraction, beverloo_rate, piston_mass, w_d,
+        overweight;
     double silo_radius, orifice_radius, base_z, grain_diameter;
 } RvPacking;
 void rv_packing_load(hid_t file, RvPacking *p);
@@ -65,6 +66,8 @@ typedef struct RvFlow {
     long n;
     double *time, *rate, *height; /* n each */
     double beverloo_rate, steady_rate, onset_height, discharge_time;
+    double onset_time, plateau_level, plateau_noise;
+    int has_plateau;
     int from_derived;
 } RvFlow;
 GrStatus rv_flow_compute(GrResultView *v, RvFlow *flow, GrError *err);

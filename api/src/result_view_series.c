@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "granary/measure.h"
+#include "result_flow.h"
 
 /* The observables a result may hold, in the order the writer lists them. */
 static const char *observable_names[] = {"grains",         "grains_in_silo", "discharged",
@@ -20,10 +21,6 @@ static const char *default_series = "grains_in_silo,discharged,bottom_pressure,p
 
 /* Live measurement parameters: the same fractions and thresholds as the
  * writer's /derived, so a finished and a running view measure alike. */
-#define RV_STEADY_LO 0.2
-#define RV_STEADY_HI 0.8
-#define RV_ONSET_RISE 0.1
-#define RV_ONSET_TAIL 0.05 /* fraction of the samples at the end (the silo emptying) */
 
 static int known_observable(const char *name)
 {
@@ -193,6 +190,12 @@ static int flow_from_derived(GrResultView *v, RvFlow *f, GrError *err, GrStatus 
     f->from_derived = 1;
     rv_attr_double(v->file, "/derived", "steady_rate", &f->steady_rate);
     rv_attr_double(v->file, "/derived", "onset_height", &f->onset_height);
+    rv_attr_double(v->file, "/derived", "onset_time", &f->onset_time);
+    rv_attr_double(v->file, "/derived", "plateau_level", &f->plateau_level);
+    rv_attr_double(v->file, "/derived", "plateau_noise", &f->plateau_noise);
+    double hp = NAN;
+    rv_attr_double(v->file, "/derived", "has_plateau", &hp);
+    f->has_plateau = hp > 0;
     rv_attr_double(v->file, "/derived", "discharge_time", &f->discharge_time);
     double b;
     if (rv_attr_double(v->file, "/derived", "beverloo_rate", &b))
@@ -207,6 +210,7 @@ GrStatus rv_flow_compute(GrResultView *v, RvFlow *f, GrError *err)
     rv_packing_load(v->file, &p);
     f->beverloo_rate = p.beverloo_rate;
     f->steady_rate = f->onset_height = f->discharge_time = NAN;
+    f->onset_time = f->plateau_level = f->plateau_noise = NAN;
     GrStatus st = GR_OK;
     if (v->has_derived && flow_from_derived(v, f, err, &st))
         return GR_OK;
@@ -241,25 +245,26 @@ GrStatus rv_flow_compute(GrResultView *v, RvFlow *f, GrError *err)
     for (long i = m - 1; i >= 0; i--)
         d[i] -= d[0];
     if (st == GR_OK && m > 0) {
-        f->time = t;
-        t = NULL;
-        f->rate = malloc((size_t)m * sizeof *f->rate);
-        f->height = malloc((size_t)m * sizeof *f->height);
-        if (!f->rate || !f->height)
-            st = gr_error_set(err, GR_ERR_NOMEM, "", "out of memory measuring the flow");
-    }
-    if (st == GR_OK && m > 0) {
-        f->n = m;
         double window = NAN;
         rv_attr_double(v->file, "/parameters", "flow_window", &window);
-        gr_flow_rate_series(f->time, d, m, window > 0 ? window : 0.0, f->rate);
-        double vgrain = M_PI / 6.0 * p.grain_diameter * p.grain_diameter * p.grain_diameter;
-        for (long i = 0; i < m; i++)
-            f->height[i] = gr_column_height(g[i], vgrain, p.solid_fraction, p.silo_radius);
-        f->steady_rate = gr_flow_steady_rate(f->time, d, m, RV_STEADY_LO, RV_STEADY_HI);
-        f->onset_height = gr_flow_onset_height(f->height, f->rate, m, f->steady_rate, RV_ONSET_RISE,
-                                               (long)(RV_ONSET_TAIL * (double)m));
-        f->discharge_time = f->time[m - 1] - btime;
+        GrFlowSeries fs;
+        st = gr_flow_series_make(t, d, g, m, p.grain_diameter, p.solid_fraction, p.silo_radius,
+                                 window > 0 ? window : 0.0, &fs, err);
+        if (st == GR_OK) {
+            f->n = m;
+            f->time = fs.t;
+            f->rate = fs.q;
+            f->height = fs.h;
+            fs.t = fs.q = fs.h = NULL;
+            f->steady_rate = fs.a.steady_rate;
+            f->onset_height = fs.a.onset_height;
+            f->onset_time = fs.a.onset_time;
+            f->plateau_level = fs.a.plateau_level;
+            f->plateau_noise = fs.a.plateau_noise;
+            f->has_plateau = fs.a.has_plateau;
+            f->discharge_time = f->time[m - 1] - btime;
+        }
+        gr_flow_series_free(&fs);
     }
     free(step);
     free(t);
@@ -268,6 +273,24 @@ GrStatus rv_flow_compute(GrResultView *v, RvFlow *f, GrError *err)
     if (st != GR_OK)
         rv_flow_free(f);
     return st;
+}
+
+/* The initial plateau: whether there is one, its level and noise (grains/s),
+ * and the rule that found it. */
+static json_t *flow_plateau(const RvFlow *f)
+{
+    json_t *o = json_object();
+    int ok = o != NULL;
+    rv_set(o, "found", json_boolean(f->has_plateau), &ok);
+    rv_set(o, "level", rv_num(f->plateau_level), &ok);
+    rv_set(o, "noise", rv_num(f->plateau_noise), &ok);
+    rv_set(o, "steady_rate_definition", json_string(gr_def_steady), &ok);
+    rv_set(o, "onset_height_definition", json_string(gr_def_onset), &ok);
+    if (!ok) {
+        json_decref(o);
+        return NULL;
+    }
+    return o;
 }
 
 json_t *gr_view_flow(GrResultView *v, const GrViewQuery *q, GrError *err)
@@ -295,6 +318,8 @@ json_t *gr_view_flow(GrResultView *v, const GrViewQuery *q, GrError *err)
         rv_set(doc, "beverloo_rate", rv_num(f.beverloo_rate), &ok);
         rv_set(doc, "steady_rate", rv_num(f.steady_rate), &ok);
         rv_set(doc, "onset_height", rv_num(f.onset_height), &ok);
+        rv_set(doc, "onset_time", rv_num(f.onset_time), &ok);
+        rv_set(doc, "plateau", flow_plateau(&f), &ok);
         rv_set(doc, "source", json_string(f.from_derived ? "derived" : "live"), &ok);
         if (!ok) {
             json_decref(doc);
@@ -330,6 +355,8 @@ json_t *gr_view_summary(GrResultView *v, GrError *err)
     rv_set(pk, "solid_fraction", rv_num(p.solid_fraction), &ok);
     rv_set(pk, "beverloo_rate", rv_num(p.beverloo_rate), &ok);
     rv_set(pk, "piston_mass", rv_num(p.piston_mass), &ok);
+    rv_set(pk, "w_d", rv_num(p.w_d), &ok);
+    rv_set(pk, "overweight", rv_num(p.overweight), &ok);
     rv_set(geo, "silo_radius", rv_num(p.silo_radius), &ok);
     rv_set(geo, "orifice_radius", rv_num(p.orifice_radius), &ok);
     rv_set(geo, "base_z", rv_num(p.base_z), &ok);
@@ -343,6 +370,8 @@ json_t *gr_view_summary(GrResultView *v, GrError *err)
     rv_set(der, "steady_rate", rv_num(f.steady_rate), &ok);
     rv_set(der, "steady_over_beverloo", rv_num(sob), &ok);
     rv_set(der, "onset_height", rv_num(f.onset_height), &ok);
+    rv_set(der, "onset_time", rv_num(f.onset_time), &ok);
+    rv_set(der, "plateau", flow_plateau(&f), &ok);
     rv_set(der, "discharge_time", rv_num(f.discharge_time), &ok);
     rv_set(der, "status", json_string(status), &ok);
     rv_set(der, "source", json_string(f.from_derived ? "derived" : "live"), &ok);

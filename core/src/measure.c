@@ -102,23 +102,114 @@ double gr_column_height(double grains_in_silo, double grain_volume, double solid
     return grains_in_silo * grain_volume / (solid_fraction * area);
 }
 
-double gr_flow_onset_height(const double *h, const double *q, long n, double q_steady, double rise,
-                            long tail)
+/* Mean and rms of q over [a, b). */
+static void level_noise(const double *q, long a, long b, double *mean, double *rms)
 {
-    long m = n - (tail > 0 ? tail : 0);
-    double threshold = (1.0 + rise) * q_steady;
-    /* The highest column at which the flow is not yet risen: every sample below
-     * it must have risen. Taking the maximum over failing samples (rather than
-     * the last one in time) keeps a noisy, non-monotonic h honest. */
-    double h_fail = -INFINITY;
-    for (long i = 0; i < m; i++)
-        if (!(q[i] > threshold) && h[i] > h_fail)
-            h_fail = h[i];
-    double onset = NAN;
-    for (long i = 0; i < m; i++) {
-        int below = h_fail == -INFINITY || h[i] < h_fail;
-        if (q[i] > threshold && below && (isnan(onset) || h[i] > onset))
-            onset = h[i];
+    double m = 0.0;
+    for (long i = a; i < b; i++)
+        m += q[i];
+    m /= (double)(b - a);
+    double v = 0.0;
+    for (long i = a; i < b; i++)
+        v += (q[i] - m) * (q[i] - m);
+    *mean = m;
+    *rms = sqrt(v / (double)(b - a));
+}
+
+/* Whether [a, b) is long enough to be a plateau: 8 samples over two windows. */
+static int long_enough(const double *t, long a, long b, double window)
+{
+    return b - a >= 8 && t[b - 1] - t[a] >= 2.0 * window;
+}
+
+void gr_flow_analyse(const double *t, const double *discharged, const double *h, const double *q,
+                     long n, double window, GrFlowAnalysis *out)
+{
+    *out = (GrFlowAnalysis){.first = 0,
+                            .last = -1,
+                            .plateau_end = 0,
+                            .steady_rate = NAN,
+                            .plateau_level = NAN,
+                            .plateau_noise = NAN,
+                            .onset_height = NAN,
+                            .onset_time = NAN};
+    if (n < 3)
+        return;
+    double final = discharged[n - 1];
+    if (!(final > 0.0))
+        return;
+    double t_end = t[n - 1];
+    for (long i = 0; i < n; i++)
+        if (discharged[i] >= final) {
+            t_end = t[i];
+            break;
+        }
+    long first = 0, last = n - 1;
+    while (first < n && (t[first] < t[0] + 0.5 * window || discharged[first] < 0.03 * final))
+        first++;
+    while (last >= 0 && t[last] + 0.5 * window > t_end)
+        last--;
+    out->first = first;
+    out->last = last;
+    out->plateau_end = first;
+    if (last < first || !long_enough(t, first, last + 1, window))
+        return;
+    long cap = first; /* 90% of the grains out */
+    while (cap <= last && discharged[cap] < 0.9 * final)
+        cap++;
+
+    long end = first + (last - first + 1) / 4;
+    if (end - first < 8)
+        end = first + 8 < last + 1 ? first + 8 : last + 1;
+    int rises = 0;
+    double level = NAN, noise = NAN, t_lo = NAN;
+    long dep = -1;
+    for (int iter = 0; iter < 16; iter++) {
+        level_noise(q, first, end, &level, &noise);
+        if (noise < 0.005 * level)
+            noise = 0.005 * level;
+        double t_hi = level + 3.0 * noise;
+        t_lo = level + noise;
+        long j = last; /* the last sample not above the confirming threshold */
+        while (j >= first && q[j] > t_hi)
+            j--;
+        rises = j < last && t[last] - t[j + 1] >= 2.0 * window;
+        long next;
+        if (rises) {
+            long d = j; /* back through the excursion while above level + 1 noise */
+            while (d >= first && q[d] > t_lo)
+                d--;
+            dep = d + 1;
+            next = dep;
+        } else {
+            dep = -1;
+            next = cap;
+        }
+        if (next > cap)
+            next = cap;
+        if (next == end || !long_enough(t, first, next, window)) {
+            end = next;
+            break;
+        }
+        end = next;
     }
-    return onset;
+    if (!long_enough(t, first, end, window)) {
+        /* no plateau: the flow is risen from the start */
+        out->plateau_end = first;
+        return;
+    }
+    out->has_plateau = 1;
+    out->plateau_end = end;
+    level_noise(q, first, end, &level, &noise);
+    out->plateau_level = level;
+    out->plateau_noise = noise < 0.005 * level ? 0.005 * level : noise;
+    out->steady_rate = ls_slope(t, discharged, first, end - 1);
+    if (rises && dep > first) {
+        /* where q came up through level + 1 noise, between dep - 1 and dep */
+        double q0 = q[dep - 1], q1 = q[dep];
+        double f = q1 > q0 ? (t_lo - q0) / (q1 - q0) : 1.0;
+        f = f < 0.0 ? 0.0 : (f > 1.0 ? 1.0 : f);
+        out->onset_height = h[dep - 1] + f * (h[dep] - h[dep - 1]);
+        out->onset_time = t[dep - 1] + f * (t[dep] - t[dep - 1]);
+    }
 }

@@ -29,12 +29,38 @@ void gr_flow_rate_series(const double *t, const double *discharged, long n, doub
 double gr_column_height(double grains_in_silo, double grain_volume, double solid_fraction,
                         double silo_radius);
 
-/* Onset height h' of a forced flow's acceleration: walking down the discharge
- * (h decreasing), the largest h below which q stays above (1 + rise) q_steady
- * for all remaining samples but the last `tail` (which an emptying silo drops).
- * Returns NaN when the flow never rises. */
-double gr_flow_onset_height(const double *h, const double *q, long n, double q_steady, double rise,
-                            long tail);
+/* A discharge's flow analysed the paper's way: Q against the column height h,
+ * its initial plateau and the height h' where a forced flow leaves it.
+ *
+ * The samples analysed run from the start-up's end (half a window after the
+ * first sample, and 3% of the grains out) to half a window before the last
+ * grain left (so that no window straddles the flow's end). The plateau starts
+ * there; its level is the mean q of its samples and its noise their rms
+ * (floored at 0.5% of the level). A rise is confirmed when q stays above the
+ * level plus 3 noise for the rest of the analysed samples, over at least two
+ * windows; it began where that excursion last came up through the level plus
+ * 1 noise: h' is h there (interpolated), and the plateau ends there. Level,
+ * noise and the plateau's end are iterated to a fixed point from a first
+ * guess of the first quarter of the samples. Without a rise the plateau runs
+ * to 90% of the grains out (the end of a free discharge drains the heap). A
+ * plateau shorter than two windows (or than 8 samples) is none: the flow rises
+ * from the start. The steady rate is the least-squares slope of discharged(t)
+ * over the plateau, and exists only with one. */
+typedef struct GrFlowAnalysis {
+    long first, last; /* the samples analysed, [first, last]; last < first: none */
+    long plateau_end; /* one past the plateau's last sample (first when none) */
+    int has_plateau;
+    double steady_rate;   /* grains/s over the plateau, NaN without one */
+    double plateau_level; /* mean windowed q over the plateau (grains/s), NaN without one */
+    double plateau_noise; /* rms of q about the level (grains/s), floored */
+    double onset_height;  /* h' (m), NaN when the flow never leaves the plateau upwards */
+    double onset_time;    /* s, at h', NaN likewise */
+} GrFlowAnalysis;
+
+/* h: column height per sample (m); q: the windowed rate (gr_flow_rate_series)
+ * with that window (s); discharged counts from 0 at the discharge's start. */
+void gr_flow_analyse(const double *t, const double *discharged, const double *h, const double *q,
+                     long n, double window, GrFlowAnalysis *out);
 
 #ifdef __cplusplus
 }
