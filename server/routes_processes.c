@@ -267,8 +267,7 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
         {
             GrError e2;
             gr_error_clear(&e2);
-            char *child =
-                pscene ? grd_sweep_child_scene(pscene, json_number_value(w), 1.0, 1.0, &e2) : NULL;
+            char *child = pscene ? grd_sweep_child_scene(pscene, json_number_value(w), &e2) : NULL;
             int ok = child && check_scene(rq, child, pointer, sizeof pointer, why, sizeof why) == 0;
             if (!child) {
                 snprintf(pointer, sizeof pointer, "#/inputs/scene%s", e2.path);

@@ -1,7 +1,9 @@
 /* Scenes of a sweep. The parent fills and settles once; each child continues
- * from that packing with its own overweight. Only the parts the engine allows
- * to differ after the saved stage change between them: the piston mass and
- * the stages from the piston on. */
+ * from that packing with its own overweight, in W_D of that packing (the
+ * engine sets the piston's mass as it lays it). Only the parts the engine
+ * allows to differ after the saved stage change between them: the piston, not
+ * yet laid in the packing, and the stages from the piston on. The W = 0 child
+ * is the free discharge, with no piston at all. */
 #include "sweep.h"
 
 #include <math.h>
@@ -45,20 +47,21 @@ char *grd_sweep_parent_scene(const json_t *scene, const json_t *overweights, GrE
     return s;
 }
 
-/* Without a load the piston stays in the walls (the packing's scene has it) but
- * is never laid: drop the add_piston stage and the settle right after it. */
-static char *drop_piston_stages(char *expanded, GrError *err)
+/* A child without a load is the free discharge: the piston wall goes, with its
+ * add_piston stage and the settle right after it (a packing settled with a
+ * piston not yet laid restores into a scene without one). */
+static void drop_piston(json_t *doc)
 {
-    json_error_t je;
-    json_t *doc = json_loads(expanded, 0, &je);
-    free(expanded);
+    json_t *walls = json_object_get(doc, "walls");
     json_t *stages = json_object_get(doc, "stages");
-    if (!json_is_array(stages)) {
-        json_decref(doc);
-        gr_error_set(err, GR_ERR_INVALID, "/stages", "the expanded scene has no stages");
-        return NULL;
+    for (size_t i = 0; json_is_array(walls) && i < json_array_size(walls); i++) {
+        const char *type = json_string_value(json_object_get(json_array_get(walls, i), "type"));
+        if (type && strcmp(type, "piston") == 0) {
+            json_array_remove(walls, i);
+            i--;
+        }
     }
-    for (size_t i = 0; i < json_array_size(stages); i++) {
+    for (size_t i = 0; json_is_array(stages) && i < json_array_size(stages); i++) {
         const char *type = json_string_value(json_object_get(json_array_get(stages, i), "type"));
         if (type && strcmp(type, "add_piston") == 0) {
             json_array_remove(stages, i);
@@ -70,39 +73,34 @@ static char *drop_piston_stages(char *expanded, GrError *err)
             i--;
         }
     }
-    char *s = dump(doc, err);
-    json_decref(doc);
-    return s;
 }
 
-char *grd_sweep_child_scene(const json_t *scene, double w, double silo_radius, double bulk_density,
-                            GrError *err)
+char *grd_sweep_child_scene(const json_t *scene, double w, GrError *err)
 {
     json_t *copy = json_deep_copy(scene);
     if (!copy) {
         gr_error_set(err, GR_ERR_NOMEM, NULL, "out of memory");
         return NULL;
     }
-    int bad = 0, has_piston = 0;
+    int bad = 0;
     json_t *silo = json_object_get(copy, "silo");
     if (json_is_object(silo)) {
-        /* Unloaded children keep the parent's piston wall (never laid). */
-        double wref = json_number_value(json_object_get(silo, "overweight"));
-        has_piston = wref > 0;
         if (w > 0) {
             bad = json_object_set_new(silo, "overweight", json_real(w)) != 0;
+        } else {
+            json_object_del(silo, "overweight");
         }
     } else {
-        double w_d = 2.0 * M_PI * silo_radius * silo_radius * silo_radius * bulk_density;
+        int has_piston = 0;
         size_t i;
         json_t *wall;
         json_array_foreach(json_object_get(copy, "walls"), i, wall)
         {
             const char *type = json_string_value(json_object_get(wall, "type"));
             if (type && strcmp(type, "piston") == 0) {
-                if (w > 0) {
-                    bad |= json_object_set_new(wall, "mass", json_real(w * w_d)) != 0;
-                }
+                /* the engine sets the mass from W_D of the packing as it lays the piston */
+                json_object_del(wall, "mass");
+                bad |= json_object_set_new(wall, "overweight", json_real(w > 0 ? w : 1.0)) != 0;
                 has_piston = 1;
             }
         }
@@ -123,14 +121,23 @@ char *grd_sweep_child_scene(const json_t *scene, double w, double silo_radius, d
     }
     char *expanded = gr_scene_expand_json(text, strlen(text), err);
     free(text);
-    if (expanded && has_piston && !(w > 0)) {
-        expanded = drop_piston_stages(expanded, err);
+    if (!expanded || w > 0) {
+        return expanded;
     }
-    return expanded;
+    json_error_t je;
+    json_t *doc = json_loads(expanded, 0, &je);
+    free(expanded);
+    if (!doc) {
+        gr_error_set(err, GR_ERR_NOMEM, NULL, "out of memory");
+        return NULL;
+    }
+    drop_piston(doc);
+    char *out = dump(doc, err);
+    json_decref(doc);
+    return out;
 }
 
-int grd_sweep_children(const GrdJob *parent, const GrPackingInfo *packing, const GrSiloInfo *silo,
-                       GrdJob **kids, int *n, GrError *err)
+int grd_sweep_children(const GrdJob *parent, GrdJob **kids, int *n, GrError *err)
 {
     *kids = NULL;
     *n = 0;
@@ -155,7 +162,7 @@ int grd_sweep_children(const GrdJob *parent, const GrPackingInfo *packing, const
     for (size_t i = 0; i < count && rc == 0; i++) {
         double w = json_number_value(json_array_get(ws, i));
         GrdJob *c = &k[i];
-        c->scene = grd_sweep_child_scene(scene, w, silo->silo_radius, packing->bulk_density, err);
+        c->scene = grd_sweep_child_scene(scene, w, err);
         if (!c->scene || grd_id_new(c->id) != 0) {
             rc = -1;
             break;

@@ -15,16 +15,14 @@
  * or the general form unchanged. malloc'd compact JSON, NULL with err set. */
 char *grd_sweep_parent_scene(const json_t *scene, const json_t *overweights, GrError *err);
 
-/* The scene of one child (general form, expanded) from the parent's scene. For
- * the shorthand, its "overweight" is set to w; for the general form, every
- * piston wall's mass is w W_D with W_D = 2 pi Rs^3 rho_b of the packing. With
- * w = 0 the piston wall stays but its add_piston stage (and the settle after it)
- * are dropped. malloc'd, NULL with err set. */
-char *grd_sweep_child_scene(const json_t *scene, double w, double silo_radius, double bulk_density,
-                            GrError *err);
+/* The scene of one child (general form, expanded) from the parent's scene:
+ * the piston's overweight set to w (W/W_D; the engine turns it into a mass
+ * with W_D of the packing as it lays the piston); with w = 0 the scene without
+ * the piston wall, its add_piston stage and the settle after it: the free
+ * discharge. malloc'd, NULL with err set. */
+char *grd_sweep_child_scene(const json_t *scene, double w, GrError *err);
 
 /* The child jobs of a finished parent (ids fresh, accepted). 0 on success. */
-int grd_sweep_children(const GrdJob *parent, const GrPackingInfo *packing, const GrSiloInfo *silo,
-                       GrdJob **kids, int *n, GrError *err);
+int grd_sweep_children(const GrdJob *parent, GrdJob **kids, int *n, GrError *err);
 
 #endif

@@ -387,7 +387,7 @@ static void finish_sweep(JobRun *r)
     char msg[512];
     GrError err;
     gr_error_clear(&err);
-    if (grd_sweep_children(r->job, &r->packing, &r->silo, &kids, &n, &err) != 0) {
+    if (grd_sweep_children(r->job, &kids, &n, &err) != 0) {
         set_final(r, "failed", "the sweep's child scenes could not be built", err.message);
         return;
     }

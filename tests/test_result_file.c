@@ -119,7 +119,13 @@ static void series(GrObserver *o, long from, long to)
     }
 }
 
-static const GrPackingInfo packing = {NGRAINS, 0.08, 1500.0, 0.6, 44000.0, 0.0};
+static const GrPackingInfo packing = {.grains = NGRAINS,
+                                      .fill_height = 0.08,
+                                      .bulk_density = 1500.0,
+                                      .solid_fraction = 0.6,
+                                      .w_d = 2.0 * 3.14159265358979323846 * 0.015 * 0.015 * 0.015 *
+                                             1500.0,
+                                      .beverloo_rate = 44000.0};
 
 /* The whole synthetic run; stop_at < END_AT stops after that step (crash) */
 static void feed(GrObserver *o, long from, long stop_at)

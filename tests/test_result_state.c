@@ -55,6 +55,8 @@ static GrState synthetic(long n, long npairs, long nwall, long nexits)
     s.exit_time = malloc(nexits * sizeof(double) + 1);
     for (long i = 0; i < nexits; i++)
         s.exit_time[i] = 0.5 + 1e-4 * (double)i;
+    for (int i = 0; i < GR_STATE_NPARTS; i++)
+        s.parts[i] = 0x243f6a8885a308d3ull * (uint64_t)(i + 1);
     for (int i = 0; i < GR_STATE_NINT; i++)
         s.ints[i] = 0xffffffffffffffffull - (uint64_t)i;
     for (int i = 0; i < GR_STATE_NREAL; i++)
@@ -76,6 +78,7 @@ static void round_trip(const char *dir, long n, long npairs, long nwall, long ne
     CHECK(gr_state_write(path, &a, "{\"name\": \"x\"}", &err) == GR_OK, "write: %s", err.message);
     CHECK(gr_state_read(path, &b, &err) == GR_OK, "read: %s", err.message);
     CHECK(b.scene_hash == a.scene_hash, "scene hash");
+    CHECK(same(a.parts, b.parts, sizeof a.parts), "the scene's part hashes");
     CHECK(b.n == n && b.npairs == npairs && b.nwall == nwall && b.nexits == nexits,
           "counts %ld %ld %ld %ld", b.n, b.npairs, b.nwall, b.nexits);
     size_t un = (size_t)n, up = (size_t)npairs, uw = (size_t)nwall, ue = (size_t)nexits;

@@ -67,7 +67,11 @@ static int feed(GrResultWriter *w, GrError *err)
             ev.reason = "condition";
             if (o.on_event(o.user, &ev, err))
                 return 1;
-            GrPackingInfo pk = {1000, 0.1, 1500, 0.6, 100.0, 0.0};
+            GrPackingInfo pk = {.grains = 1000,
+                                .fill_height = 0.1,
+                                .bulk_density = 1500,
+                                .solid_fraction = 0.6,
+                                .beverloo_rate = 100.0};
             GrStageEvent d = {
                 GR_EVENT_STAGE_BEGIN, 1, "discharge", GR_STAGE_DISCHARGE, 500, 0.5, NULL, &pk};
             if (o.on_event(o.user, &d, err))

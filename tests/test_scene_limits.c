@@ -180,7 +180,7 @@ static void check_names_defaults(void)
     gr_scene_default(&s);
     CHECK(s.numerics.dt == 5e-6 && s.numerics.sync_every == 10000 && s.seed == 1 &&
               s.gravity[2] == -9.81 && s.outputs.beverloo_c == 0.58 &&
-              s.outputs.beverloo_k == 1.5 && s.numerics.max_overlap == 0.1 &&
+              s.outputs.beverloo_k == 1.5 && s.numerics.max_overlap == 0.5 &&
               s.outputs.flow_window == 0.05 && s.outputs.series_interval == 1e-3,
           "documented defaults");
 }

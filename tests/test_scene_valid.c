@@ -63,6 +63,7 @@ static const char *scene_diff(const GrScene *a, const GrScene *b)
         SAME(walls[i].orifice_radius);
         SAME(walls[i].plugged);
         SAME(walls[i].mass);
+        SAME(walls[i].overweight);
         SAME(walls[i].active_at_start);
         SAME(walls[i].z_start);
     }
@@ -151,13 +152,15 @@ static int find_wall(const GrScene *s, GrWallType type)
 static void check_expansion(void)
 {
     GrScene s;
-    /* Overweight 20 at Ds = 20 mm: W_D = 2 pi Rs^3 rho_b, rho_b = 0.6 * 2500. */
+    /* Overweight 20: the piston keeps it in W_D, a mass only once the engine
+     * has measured rho_b on the settled packing (test_physics_forced_end). */
     if (load("../api/scenes/silo-small-forced.json", &s) == GR_OK) {
-        double wd = 2.0 * M_PI * pow(0.01, 3) * 1500.0;
         int p = find_wall(&s, GR_WALL_PISTON);
         CHECK(p >= 0, "no piston in the forced silo");
         if (p >= 0) {
-            CHECK_REL(s.walls[p].mass, 20.0 * wd, 1e-12, "piston mass, overweight 20 (kg)");
+            CHECK(s.walls[p].overweight == 20.0 && s.walls[p].mass == 0.0,
+                  "piston given as 20 W_D, no mass yet: %g W_D, %g kg", s.walls[p].overweight,
+                  s.walls[p].mass);
             CHECK_REL(s.walls[p].radius, 0.01 - 0.05e-3, 1e-12, "piston radius (m)");
             CHECK(!s.walls[p].active_at_start, "the piston waits for add_piston");
         }
@@ -193,10 +196,7 @@ static void check_expansion(void)
     }
     if (load("../api/scenes/silo-paper-forced.json", &s) == GR_OK) {
         int p = find_wall(&s, GR_WALL_PISTON);
-        double wd = 2.0 * M_PI * pow(0.015, 3) * 1500.0;
-        CHECK_REL(wd, 0.0318, 0.005, "W_D of the paper's silo (kg)");
-        if (p >= 0)
-            CHECK_REL(s.walls[p].mass, 114.0 * wd, 1e-12, "piston mass, overweight 114 (kg)");
+        CHECK(p >= 0 && s.walls[p].overweight == 114.0, "the paper's forced silo: 114 W_D");
         gr_scene_free(&s);
     }
 }

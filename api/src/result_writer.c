@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "h5util.h"
+#include "result_flow.h"
 
 enum { STAGE_NAME_LEN = GR_NAME_LEN, STAGE_WORD_LEN = 16 };
 
@@ -313,11 +314,18 @@ static GrStatus write_packing(GrResultWriter *w, const GrPackingInfo *p, GrError
         return gr_error_set(err, GR_ERR_IO, NULL, "HDF5: cannot open '/packing'");
     GrStatus st = h5u_attr_i64(g, "grains", p->grains, err);
     const char *names[] = {"fill_height", "bulk_density", "solid_fraction", "beverloo_rate",
-                           "piston_mass"};
+                           "piston_mass", "w_d",          "overweight"};
     double values[] = {p->fill_height, p->bulk_density, p->solid_fraction, p->beverloo_rate,
-                       p->piston_mass};
-    for (int i = 0; i < 5 && st == GR_OK; i++)
+                       p->piston_mass, p->w_d,          p->overweight};
+    for (int i = 0; i < 7 && st == GR_OK; i++)
         st = h5u_attr_double(g, names[i], values[i], err);
+    /* how each was measured: the paper's definitions (result_flow.c) */
+    const char *dn[] = {"fill_height_definition", "bulk_density_definition", "w_d_definition",
+                        "beverloo_rate_definition", "bottom_pressure_definition"};
+    const char *dv[] = {gr_def_column_height, gr_def_bulk_density, gr_def_w_d, gr_def_beverloo,
+                        gr_def_pressure};
+    for (int i = 0; i < 5 && st == GR_OK; i++)
+        st = h5u_attr_str(g, dn[i], dv[i], err);
     H5Gclose(g);
     return st;
 }

@@ -422,8 +422,8 @@ static int read_wall(SjCtx *c, const json_t *w, GrScene *s, GrWall *wall)
                                       "radius", "z_min", "z_max",    NULL};
     static const char *const base[] = {
         "name", "type", "material", "center", "z", "orifice_diameter", "plugged", NULL};
-    static const char *const piston[] = {"name",   "type", "material", "center",
-                                         "radius", "mass", "z_start",  NULL};
+    static const char *const piston[] = {"name", "type",       "material", "center", "radius",
+                                         "mass", "overweight", "z_start",  NULL};
     static const char *const *const allowed[] = {plane, cyl, base, piston};
     char tname[32];
     if (!json_is_object(w))
@@ -471,14 +471,23 @@ static int read_wall(SjCtx *c, const json_t *w, GrScene *s, GrWall *wall)
             return -1;
         wall->orifice_radius = 0.5 * orifice;
         break;
-    case GR_WALL_PISTON:
+    case GR_WALL_PISTON: {
+        int has_mass, has_over;
         if (sj_vector(c, w, "center", 0, wall->center, 2) < 0 ||
             sj_number(c, w, "radius", 1, SJ_POSITIVE, &wall->radius) < 0 ||
-            sj_number(c, w, "mass", 1, SJ_POSITIVE, &wall->mass) < 0 ||
+            (has_mass = sj_number(c, w, "mass", 0, SJ_POSITIVE, &wall->mass)) < 0 ||
+            (has_over = sj_number(c, w, "overweight", 0, SJ_POSITIVE, &wall->overweight)) < 0 ||
             (rc = sj_number(c, w, "z_start", 0, SJ_ANY, &wall->z_start)) < 0)
             return -1;
+        if (has_mass == has_over)
+            return sj_fail(c, "a piston needs exactly one of 'mass' (kg) and 'overweight' (W/W_D)");
         wall->active_at_start = rc == 1;
+        if (has_over && wall->active_at_start)
+            return sj_fail_at(c, "overweight",
+                              "'overweight' is measured in W_D of the settled packing: the piston "
+                              "must be laid by an add_piston stage (no 'z_start'), or give 'mass'");
         break;
+    }
     }
     return 0;
 }

@@ -11,8 +11,10 @@
 #define M_PI 3.14159265358979323846
 #endif
 
-/* Solid fraction assumed for a poured packing when converting between grain
- * count and column height (the paper's packings are close to 0.6). */
+/* Solid fraction assumed for a poured packing when converting a fill height
+ * into a grain count (the paper's packings are close to 0.6). Only that
+ * conversion assumes it: rho_b, W_D and Q_B are measured on the settled
+ * packing (gr_packing_measure). */
 #define SILO_SOLID_FRACTION 0.6
 
 typedef struct Silo {
@@ -99,7 +101,13 @@ static int read_silo(SjCtx *c, const json_t *silo, Silo *p)
         return sj_fail_at(c, "grain_diameter", "the silo must be wider than two grains");
     double rs = 0.5 * p->ds;
     double vgrain = M_PI * p->d * p->d * p->d / 6.0;
-    double column = SILO_SOLID_FRACTION * M_PI * rs * rs;
+    if (!has_bulk)
+        p->bulk_density = SILO_SOLID_FRACTION * p->density;
+    if (!(p->bulk_density < p->density))
+        return sj_fail_at(c, "bulk_density",
+                          "the bulk density (%g kg/m3) must be below the grains' density (%g)",
+                          p->bulk_density, p->density);
+    double column = p->bulk_density / p->density * M_PI * rs * rs;
     if (has_height) {
         double n = round(column * p->fill_height / vgrain);
         if (!(n >= 1.0 && n < 1e9))
@@ -110,8 +118,6 @@ static int read_silo(SjCtx *c, const json_t *silo, Silo *p)
             return sj_fail_at(c, "grain_count", "at most 1e9 grains");
         p->fill_height = (double)p->count * vgrain / column;
     }
-    if (!has_bulk)
-        p->bulk_density = SILO_SOLID_FRACTION * p->density;
     sj_pop(c, mark);
     return 0;
 }
@@ -127,7 +133,6 @@ static json_t *build(const Silo *p)
 {
     double rs = 0.5 * p->ds, d = p->d;
     double slab = 10.0 * d;
-    double w_d = 2.0 * M_PI * rs * rs * rs * p->bulk_density;
     int bad = 0;
     json_t *walls = json_array(), *stages = json_array();
     json_t *doc = json_pack(
@@ -161,9 +166,10 @@ static json_t *build(const Silo *p)
          &bad);
     if (p->overweight > 0.0) {
         push(walls,
+             /* the engine sets its mass to overweight x W_D as it lays it */
              json_pack("{s:s,s:s,s:s,s:[f,f],s:f,s:f}", "name", "piston", "type", "piston",
-                       "material", "grain", "center", 0.0, 0.0, "radius", rs - 0.05 * d, "mass",
-                       p->overweight * w_d),
+                       "material", "grain", "center", 0.0, 0.0, "radius", rs - 0.05 * d,
+                       "overweight", p->overweight),
              &bad);
         push(stages,
              json_pack("{s:s,s:s,s:s,s:f}", "name", "add_piston", "type", "add_piston", "wall",

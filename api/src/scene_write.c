@@ -153,7 +153,10 @@ static json_t *wall(const GrScene *s, const GrWall *w, int *bad)
         break;
     case GR_WALL_PISTON:
         set(o, "radius", json_real(w->radius), bad);
-        set(o, "mass", json_real(w->mass), bad);
+        if (w->overweight > 0.0)
+            set(o, "overweight", json_real(w->overweight), bad);
+        else
+            set(o, "mass", json_real(w->mass), bad);
         if (w->active_at_start)
             set(o, "z_start", json_real(w->z_start), bad);
         break;

@@ -17,7 +17,9 @@
 #include "h5util.h"
 
 #define STATE_FORMAT "granary-state"
-#define STATE_FORMAT_VERSION 1
+/* 2: the scene's parts hashed one by one ("parts"), wall indices counting the
+ * walls present at the save */
+#define STATE_FORMAT_VERSION 2
 
 typedef struct Column {
     const char *name;
@@ -116,6 +118,9 @@ GrStatus gr_state_write(const char *path, const GrState *state, const char *scen
     for (int i = 0; i < NCOLUMNS && st == GR_OK; i++)
         st = write_column(file, state, i, err);
     if (st == GR_OK)
+        st = h5u_write_1d(file, "parts", H5T_NATIVE_UINT64, GR_STATE_NPARTS, state->parts, NULL,
+                          err);
+    if (st == GR_OK)
         st = h5u_write_1d(file, "ints", H5T_NATIVE_UINT64, GR_STATE_NINT, state->ints, NULL, err);
     if (st == GR_OK)
         st =
@@ -206,6 +211,15 @@ GrStatus gr_state_read(const char *path, GrState *state, GrError *err)
     if (st == GR_OK && (h5u_read_attr_str(root, "format", format, sizeof format, NULL) != GR_OK ||
                         strcmp(format, STATE_FORMAT) != 0))
         st = gr_error_set(err, GR_ERR_IO, NULL, "'%s' is not a granary state file", path);
+    int64_t version = 0;
+    if (st == GR_OK &&
+        (h5u_read_attr_i64(root, "format_version", &version, NULL) != GR_OK || version < 1))
+        st = gr_error_set(err, GR_ERR_IO, NULL, "'%s': no readable format_version", path);
+    if (st == GR_OK && version != STATE_FORMAT_VERSION)
+        st = gr_error_set(err, GR_ERR_MISMATCH, NULL,
+                          "'%s' is a state of format version %lld; this Granary reads version %d "
+                          "(settle the packing again)",
+                          path, (long long)version, STATE_FORMAT_VERSION);
     if (st == GR_OK)
         st = h5u_read_attr_u64(root, "scene_hash", &state->scene_hash, err);
     if (root >= 0)
@@ -219,6 +233,9 @@ GrStatus gr_state_read(const char *path, GrState *state, GrError *err)
         state->nwall = rows[2];
         state->nexits = rows[3];
         st = read_fixed(file, "ints", H5T_NATIVE_UINT64, GR_STATE_NINT, state->ints, err);
+    }
+    if (st == GR_OK) {
+        st = read_fixed(file, "parts", H5T_NATIVE_UINT64, GR_STATE_NPARTS, state->parts, err);
     }
     if (st == GR_OK)
         st = read_fixed(file, "reals", H5T_NATIVE_DOUBLE, GR_STATE_NREAL, state->reals, err);

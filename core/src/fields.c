@@ -8,55 +8,92 @@
 #include "granary/measure.h"
 #include "sim_internal.h"
 
+/* The column height of a packing without a piston: the mean height of its free
+ * surface. The cross-section is cut into square cells of side 2d (those whose
+ * centre lies within Rs - d); a cell's surface is the top of its highest grain
+ * (z + r), and h is their mean over the cells holding grains, less the base.
+ * The highest grain of a cell sits about a quarter of a diameter above the
+ * surface a density profile would put at half the bulk value, an error of
+ * d / (4 h): 0.3% for a column of 80 grains. */
+static double free_surface_height(const GrSim *sim)
+{
+    const GrStore *s = &sim->s;
+    const GrSiloInfo *si = &sim->silo;
+    double a = 2.0 * si->grain_diameter, rs = si->silo_radius;
+    int m = (int)ceil(rs / a);
+    int side = 2 * m;
+    double *top = malloc((size_t)side * (size_t)side * sizeof *top);
+    if (!top)
+        return NAN;
+    for (int k = 0; k < side * side; k++)
+        top[k] = -INFINITY;
+    for (long i = 0; i < s->n; i++) {
+        const GrV4 p = s->pos[i];
+        if (GR_GONE(p) || p.z <= si->base_z)
+            continue;
+        int cx = (int)floor((p.x - si->center[0]) / a) + m;
+        int cy = (int)floor((p.y - si->center[1]) / a) + m;
+        if (cx < 0 || cy < 0 || cx >= side || cy >= side)
+            continue;
+        double *t = &top[cy * side + cx];
+        if (p.z + p.w > *t)
+            *t = p.z + p.w;
+    }
+    double sum = 0.0;
+    long cells = 0;
+    double lim = rs - 0.5 * a;
+    for (int cy = 0; cy < side; cy++)
+        for (int cx = 0; cx < side; cx++) {
+            double x = (cx - m + 0.5) * a, y = (cy - m + 0.5) * a;
+            double t = top[cy * side + cx];
+            if (x * x + y * y > lim * lim || t == -INFINITY)
+                continue;
+            sum += t;
+            cells++;
+        }
+    free(top);
+    return cells ? sum / (double)cells - si->base_z : NAN;
+}
+
+/* The packing as the paper measures it, once, on the settled grains before the
+ * piston is laid or the plug removed: the column height h (the mean free
+ * surface, or the piston's face when the piston stood there from the start),
+ * the bulk density rho_b = M / (pi Rs^2 h) of the grains in the silo, W_D =
+ * 2 pi Rs^3 rho_b, and Beverloo's Q_B from that rho_b and the scene's gravity. */
 GrPackingInfo gr_packing_measure(const GrSim *sim)
 {
     GrPackingInfo pk = {0};
     if (!sim->silo.has_silo)
         return pk;
     const GrStore *s = &sim->s;
-    double zb = sim->silo.base_z, rs = sim->silo.silo_radius;
-    double d = sim->silo.grain_diameter;
+    const GrSiloInfo *si = &sim->silo;
+    double zb = si->base_z, rs = si->silo_radius;
     double area = M_PI * rs * rs;
-    double top = zb, vol = 0.0, mass = 0.0;
+    double vol = 0.0, mass = 0.0;
     long n = 0;
     for (long i = 0; i < s->n; i++) {
         const GrV4 p = s->pos[i];
         if (GR_GONE(p) || p.z <= zb)
             continue;
         n++;
-        top = fmax(top, p.z + p.w);
         vol += 4.0 / 3.0 * M_PI * p.w * p.w * p.w;
         mass += 1.0 / s->vel[i].w;
     }
-    if (sim->piston.active)
-        top = sim->piston.z;
     pk.grains = n;
     if (n == 0)
         return pk;
-    /* solid fraction of the bulk, away from the base and the loose top */
-    double lo = zb + 2.0 * d, hi = top - 2.0 * d;
-    double phi;
-    if (hi - lo > 2.0 * d) {
-        double v = 0.0;
-        for (long i = 0; i < s->n; i++) {
-            const GrV4 p = s->pos[i];
-            if (!GR_GONE(p) && p.z > lo && p.z <= hi)
-                v += 4.0 / 3.0 * M_PI * p.w * p.w * p.w;
-        }
-        phi = v / (area * (hi - lo));
-    } else {
-        phi = vol / (area * (top - zb));
-    }
-    double rho_grain = mass / vol;
-    pk.solid_fraction = phi;
-    pk.bulk_density = phi * rho_grain;
-    pk.fill_height = vol / (phi * area);
+    double h = sim->piston.active ? sim->piston.z - zb : free_surface_height(sim);
+    if (!(h > 0.0))
+        return pk;
+    pk.fill_height = h;
+    pk.bulk_density = mass / (area * h);
+    pk.solid_fraction = vol / (area * h);
+    pk.w_d = 2.0 * M_PI * rs * rs * rs * pk.bulk_density;
     double g = sqrt(sim->gravity[0] * sim->gravity[0] + sim->gravity[1] * sim->gravity[1] +
                     sim->gravity[2] * sim->gravity[2]);
     pk.beverloo_rate =
-        gr_beverloo_rate(pk.bulk_density, g, 2.0 * sim->silo.orifice_radius, d,
+        gr_beverloo_rate(pk.bulk_density, g, 2.0 * si->orifice_radius, si->grain_diameter,
                          sim->scene.outputs.beverloo_c, sim->scene.outputs.beverloo_k, mass / n);
-    pk.piston_mass = sim->piston.wall >= 0 ? sim->scene.walls[sim->piston.wall].mass : 0.0;
     return pk;
 }
 

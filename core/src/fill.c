@@ -55,7 +55,9 @@ void gr_rng_seed(uint64_t s[4], uint64_t seed)
 static int batch_left_slab(const GrSim *sim)
 {
     const GrStore *s = &sim->s;
-    double vland = 0.1 * fmax(fabs(sim->scene.fill.velocity), sqrt(9.81 * 2.0 * sim->rmax));
+    double g = sqrt(sim->gravity[0] * sim->gravity[0] + sim->gravity[1] * sim->gravity[1] +
+                    sim->gravity[2] * sim->gravity[2]);
+    double vland = 0.1 * fmax(fabs(sim->scene.fill.velocity), sqrt(g * 2.0 * sim->rmax));
     double speed = 0.0;
     long n = 0;
     int above = 0;

@@ -165,6 +165,9 @@ void gr_piston_kick(GrSim *sim, double t)
 {
     GrPiston *pp = &sim->piston;
     pp->v += 0.5 * sim->dt * (pp->f / pp->mass + sim->gravity[2] * gr_piston_weight_factor(sim, t));
+    /* the brake, implicit in its own force: stable for any dt */
+    if (pp->brake)
+        pp->v /= 1.0 + 0.5 * sim->dt / GR_PISTON_BRAKE_TIME;
 }
 
 GrStatus gr_piston_check(GrSim *sim, long step, double t, GrError *err)

@@ -23,7 +23,9 @@ void gr_scene_default(GrScene *scene)
     scene->gravity[2] = -9.81;
     scene->numerics.dt = 5e-6;
     scene->numerics.skin = 0.0; /* the parser sets 0.15 d_max when absent */
-    scene->numerics.max_overlap = 0.1;
+    /* past half a diameter the law no longer describes two spheres; blow-ups
+     * are the energy guard's to catch (energy.c), long before */
+    scene->numerics.max_overlap = 0.5;
     scene->numerics.check_dt = 1;
     scene->numerics.expected_max_speed = 0.0;
     scene->numerics.exit_depth = 0.0; /* the parser sets d_max when absent */
@@ -463,14 +465,14 @@ static GrStatus check_fill(const GrScene *s, GrError *err)
     return GR_OK;
 }
 
-/* A grain may start touching a wall, but not deeper than max_overlap, and
- * never on the wrong side of it. */
+/* A grain may start touching a wall, but not deeper than a tenth of its
+ * diameter (or max_overlap, if smaller), and never on the wrong side of it. */
 static GrStatus check_grain_walls(const GrScene *s, long i, GrError *err)
 {
     const GrGrainList *g = &s->grains;
     const double *x = &g->position[3 * i];
     double r = 0.5 * g->diameter[i];
-    double lim = s->numerics.max_overlap * g->diameter[i];
+    double lim = fmin(s->numerics.max_overlap, 0.1) * g->diameter[i];
     char path[256];
     snprintf(path, sizeof path, "/grains/list/positions/%ld", i);
     for (int w = 0; w < s->nwalls; w++) {
@@ -615,7 +617,18 @@ static GrStatus check_walls(const GrScene *s, GrError *err)
             if (!finite_pos(wall->radius))
                 return wall_error(err, w, "radius",
                                   "the radius must be a positive finite number (m)");
-            if (!finite_pos(wall->mass))
+            if (wall->overweight != 0.0) {
+                if (!finite_pos(wall->overweight) || wall->overweight > 1e6)
+                    return wall_error(err, w, "overweight",
+                                      "the overweight must be a positive finite number of W_D "
+                                      "(at most 1e6)");
+                if (wall->mass != 0.0)
+                    return wall_error(err, w, "overweight",
+                                      "give either the mass or the overweight, not both");
+                if (wall->active_at_start)
+                    return wall_error(err, w, "overweight",
+                                      "an overweight needs the piston laid by an add_piston stage");
+            } else if (!finite_pos(wall->mass))
                 return wall_error(err, w, "mass", "the mass must be a positive finite number (kg)");
             if (cyl && wall->radius >= cyl->radius)
                 return wall_error(err, w, "radius",

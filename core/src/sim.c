@@ -109,7 +109,8 @@ static void find_mono(GrSim *sim, const GrScene *sc)
     }
 }
 
-GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, uint64_t prefix, GrError *err)
+GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, const uint64_t *fixed,
+                    GrError *err)
 {
     if (gr_scene_check(scene, err) != GR_OK)
         return NULL;
@@ -125,7 +126,7 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, uint64_t pref
     sim->scene = *scene;
     memset(&sim->scene.grains, 0, sizeof sim->scene.grains);
     sim->scene.grains.n = scene->grains.n;
-    sim->scene_prefix = prefix;
+    memcpy(sim->scene_fixed, fixed, sizeof sim->scene_fixed);
     const GrScene *sc = scene;
     sim->threads = opt && opt->threads > 0 ? opt->threads : omp_get_max_threads();
     sim->last_v2 = sim->prev_v2 = INFINITY;
@@ -165,6 +166,8 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, uint64_t pref
     gr_rng_seed(sim->run.rng, sc->seed);
     sim->run.next_id = sc->grains.n;
     sim->run.last_sync_step = -1;
+    sim->run.rest_t0 = -1.0;
+    sim->run.energy_stale = 1;
     sim->force_rebuild = 1;
     return sim;
 }
@@ -173,7 +176,9 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, uint64_t pref
  * grain arrays are no longer needed once this returns. */
 static GrSim *create_filled(const GrScene *scene, const GrRunOptions *opt, GrError *err)
 {
-    GrSim *sim = gr_sim_alloc(scene, opt, gr_scene_hash_prefix(scene), err);
+    uint64_t fixed[GR_PART_FIXED];
+    gr_scene_hash_fixed(scene, fixed);
+    GrSim *sim = gr_sim_alloc(scene, opt, fixed, err);
     if (!sim)
         return NULL;
     const GrGrainList *gl = &scene->grains;
@@ -312,6 +317,7 @@ void gr_sim_set_grain_velocity(GrSim *sim, long i, const double v[3], const doub
     if (i < 0 || i >= sim->s.n)
         return;
     sim->last_v2 = sim->prev_v2 = INFINITY; /* measured again by a single step */
+    sim->run.energy_stale = 1;              /* energy came from outside */
     if (v) {
         sim->s.vel[i].x = v[0];
         sim->s.vel[i].y = v[1];
@@ -376,7 +382,8 @@ void gr_sim_wall_force(const GrSim *sim, int wall, double f[3])
 
 GrPackingInfo gr_sim_packing_info(const GrSim *sim)
 {
-    return gr_packing_measure(sim);
+    /* once measured, the packing is what the run measured, not the grains now */
+    return sim->run.have_packing ? sim->run.packing : gr_packing_measure(sim);
 }
 
 size_t gr_sim_memory_bytes(const GrSim *sim)

@@ -173,7 +173,13 @@ typedef struct GrPiston {
     double z_ref;  /* at the last rebuild */
     double t_laid; /* s, when add_piston laid it */
     double ramp;   /* s, its weight grows linearly from 0 over this time */
+    int brake;     /* 1 once the flow has stopped: a viscous brake brings it to rest
+                      (GR_PISTON_BRAKE_TIME, integrate.c) */
 } GrPiston;
+
+/* The brake's time constant (s): after the flow has stopped, the piston on the
+ * last grains is brought to rest by a force -M v / GR_PISTON_BRAKE_TIME. */
+#define GR_PISTON_BRAKE_TIME 2e-3
 
 /* Run progress: everything the stage machine needs to continue exactly. */
 typedef struct GrRun {
@@ -202,14 +208,20 @@ typedef struct GrRun {
     double settle_ke0, settle_ke; /* J: whole scene at the settle's start, per grain now */
     long in_silo;                 /* at the last discharge check */
     double particle_steps;        /* sum of grains over steps, for the speed */
-    /* packing at discharge start */
+    /* the settled packing (gr_packing_measure), measured once */
     GrPackingInfo packing;
     int have_packing;
+    /* the energy guard (energy.c): the reference K + U + P, a floor, and
+     * whether the next check takes a new reference instead */
+    double energy_bound, energy_floor;
+    int energy_stale;
+    /* s: when the flow stopped under a piston and its brake came on, -1 before */
+    double rest_t0;
 } GrRun;
 
 struct GrSim {
-    GrScene scene;         /* the caller's, without the explicit grain arrays (n kept) */
-    uint64_t scene_prefix; /* state hash of the parts fixed for the run, grains included */
+    GrScene scene; /* the caller's, without the explicit grain arrays (n kept) */
+    uint64_t scene_fixed[GR_PART_FIXED]; /* state hashes of the parts fixed for the run */
     int threads;
     int pin_threads, first_cpu; /* GrRunOptions: threads.c */
     int rotation;               /* any pair with friction */
@@ -287,6 +299,14 @@ int gr_wall_near(const GrSim *sim, int wall, const GrV4 *p, double margin);
  * (from the wall to the grain) and the wall's velocity at the contact. */
 double gr_wall_contact(const GrSim *sim, int wall, const GrV4 *p, double n[3], double vw[3]);
 
+/* energy.c: the energy guard. reset takes the state now as the reference
+ * (after anything that adds energy: a stage's start, a fill batch, the
+ * piston's ramp, a velocity set from outside); check answers GR_ERR_UNSTABLE
+ * when the kinetic energy exceeds twice what the balance allows. Both read
+ * velocities: flush the pending kick first. */
+void gr_energy_reset(GrSim *sim);
+GrStatus gr_energy_check(GrSim *sim, GrError *err);
+
 /* integrate.c */
 double gr_piston_weight_factor(const GrSim *sim, double t);
 /* The grains' second half kick is left pending (GrSim.kick_pending) and done
@@ -337,7 +357,9 @@ static inline int gr_owners(const GrNeigh *nb)
     return nb->nown > 1 ? nb->nown : 1;
 }
 
-uint64_t gr_scene_hash_prefix(const GrScene *scene);
+/* The state's scene parts fixed for the whole run (seed and gravity,
+ * materials, grains), hashed once at creation. */
+void gr_scene_hash_fixed(const GrScene *scene, uint64_t fixed[GR_PART_FIXED]);
 uint64_t gr_rng_next(uint64_t s[4]);
 double gr_rng_uniform(uint64_t s[4]);
 void gr_rng_seed(uint64_t s[4], uint64_t seed);
@@ -371,8 +393,9 @@ size_t gr_sweep_bytes(const GrSim *sim);
 double gr_wall_seconds(void);
 
 /* sim.c: a simulation with its store and constants but no grains yet */
-/* prefix: gr_scene_hash_prefix(scene), which the caller may have needed already */
-GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, uint64_t prefix, GrError *err);
+/* fixed: gr_scene_hash_fixed(scene), which the caller may have needed already */
+GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, const uint64_t *fixed,
+                    GrError *err);
 
 /* stages.c */
 GrStatus gr_stages_run(GrSim *sim, const GrObserver *obs, long max_steps, GrError *err);

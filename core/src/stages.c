@@ -81,8 +81,9 @@ static GrStatus series_sample(GrSim *sim, const GrObserver *obs, GrError *err)
     const GrSiloInfo *si = &sim->silo;
     /* wall_force is the grains' force on the wall: the base is pushed down */
     double push = sim->base_wall >= 0 ? -sim->wall_force[sim->base_wall][2] : 0.0;
-    double area =
-        M_PI * (si->silo_radius * si->silo_radius - si->orifice_radius * si->orifice_radius);
+    /* the paper's bottom pressure: the grains' force on the base over the
+     * silo's whole cross-section pi Rs^2 (the orifice included) */
+    double area = M_PI * si->silo_radius * si->silo_radius;
     long in_silo;
     long active = gr_count_grains(sim, &in_silo);
     GrSeriesRecord r = {
@@ -105,6 +106,36 @@ static GrStatus series_sample(GrSim *sim, const GrObserver *obs, GrError *err)
     return gr_observer_said(obs->on_series(obs->user, &r, err), err);
 }
 
+/* The packing, measured once: at the first of add_piston, remove_plug and
+ * discharge to begin, i.e. on the settled grains before anything loads or
+ * opens them. Every child of a sweep over W measures the same restored state,
+ * so they share rho_b, W_D and Q_B to the bit. */
+static void measure_packing_once(GrSim *sim)
+{
+    GrRun *run = &sim->run;
+    if (run->have_packing)
+        return;
+    run->packing = gr_packing_measure(sim);
+    run->have_packing = 1;
+}
+
+/* The piston's mass as it is laid: given, or overweight x W_D of the packing. */
+static GrStatus piston_mass(GrSim *sim, const GrWall *w, double *mass, GrError *err)
+{
+    if (!(w->overweight > 0.0)) {
+        *mass = w->mass;
+        return GR_OK;
+    }
+    const GrPackingInfo *pk = &sim->run.packing;
+    if (!(pk->w_d > 0.0))
+        return gr_error_set(err, GR_ERR_STAGE, NULL,
+                            "stage %s, step %ld: the piston '%s' is given as an overweight of "
+                            "%g W_D, but W_D cannot be measured (no silo, or no grains in it)",
+                            gr_stage_label(sim), sim->run.step, w->name, w->overweight);
+    *mass = w->overweight * pk->w_d;
+    return GR_OK;
+}
+
 /* Stage actions at the beginning of a stage. Returns 1 for an instant stage. */
 static GrStatus begin_stage(GrSim *sim, const GrObserver *obs, int *instant, GrError *err)
 {
@@ -115,16 +146,23 @@ static GrStatus begin_stage(GrSim *sim, const GrObserver *obs, int *instant, GrE
     const GrStage *st = &sim->scene.stages[run->stage];
     run->stage_begun = 1;
     run->stage_t0 = run->time;
+    gr_energy_reset(sim); /* the guard's reference: the state the stage starts from */
+    run->energy_stale = 0;
     *instant = 0;
     switch (st->type) {
     case GR_STAGE_ADD_PISTON: {
         const GrWall *w = &sim->scene.walls[st->wall];
+        measure_packing_once(sim);
+        double mass = 0.0;
+        GrStatus ms = piston_mass(sim, w, &mass, err);
+        if (ms != GR_OK)
+            return ms;
         double top = sim->silo.base_z;
         for (long i = 0; i < sim->s.n; i++)
             if (!GR_GONE(sim->s.pos[i]))
                 top = fmax(top, sim->s.pos[i].z + sim->s.pos[i].w);
         sim->piston.wall = st->wall;
-        sim->piston.mass = w->mass;
+        sim->piston.mass = mass;
         sim->piston.z = top + st->gap;
         sim->piston.v = 0.0;
         sim->piston.f = 0.0;
@@ -132,17 +170,19 @@ static GrStatus begin_stage(GrSim *sim, const GrObserver *obs, int *instant, GrE
         sim->piston.ramp = st->ramp_time;
         sim->piston.active = 1;
         sim->force_rebuild = 1;
+        run->packing.piston_mass = mass;
+        run->packing.overweight = run->packing.w_d > 0.0 ? mass / run->packing.w_d : 0.0;
         *instant = 1;
         break;
     }
     case GR_STAGE_REMOVE_PLUG:
+        measure_packing_once(sim);
         sim->plugged[st->wall] = 0;
         sim->force_rebuild = 1;
         *instant = 1;
         break;
     case GR_STAGE_DISCHARGE:
-        run->packing = gr_packing_measure(sim);
-        run->have_packing = 1;
+        measure_packing_once(sim);
         run->grains_at_start = gr_grains_in_silo(sim);
         run->last_exit_time = run->time;
         if (sim->silo.has_silo && sim->scene.outputs.bin_size > 0) {
@@ -150,7 +190,7 @@ static GrStatus begin_stage(GrSim *sim, const GrObserver *obs, int *instant, GrE
             run->fields_nr = (long)ceil(sim->silo.silo_radius / b - 1e-9);
             double top = run->packing.fill_height;
             if (sim->piston.active)
-                top = sim->piston.z - sim->silo.base_z;
+                top = fmax(top, sim->piston.z - sim->silo.base_z);
             run->fields_nz = (long)ceil(top / b) + 2;
             run->fields_z0 = sim->silo.base_z;
         }
@@ -182,11 +222,45 @@ static long check_period(const GrStage *st)
     case GR_STAGE_DISCHARGE:
         return 20;
     case GR_STAGE_RUN:
-        return 0;
+        return 100; /* the energy guard's; the stage itself ends on its clock */
     default:
         return -1;
     }
 }
+
+/* Every how many steps the energy guard looks (a multiple of every stage's
+ * check period, so that it adds no reads of the state of its own). */
+#define ENERGY_PERIOD 100
+
+/* The energy guard at a stage check: a new reference after anything that
+ * added energy (and while the piston's weight still ramps up), else the
+ * check. The pending kick must have been flushed. */
+static GrStatus energy_guard(GrSim *sim, GrError *err)
+{
+    GrRun *run = &sim->run;
+    if (run->step % ENERGY_PERIOD != 0)
+        return GR_OK;
+    int ramping = sim->piston.active && gr_piston_weight_factor(sim, run->time) < 1.0;
+    if (run->energy_stale || ramping) {
+        gr_energy_reset(sim);
+        run->energy_stale = 0;
+        return GR_OK;
+    }
+    return gr_energy_check(sim, err);
+}
+
+/* Whether the piston has come to rest on the grains: slower than a
+ * millimetre per second and carrying its weight within 2%. */
+static int piston_at_rest(const GrSim *sim)
+{
+    const GrPiston *p = &sim->piston;
+    double w = p->mass * fabs(sim->gravity[2]);
+    return fabs(p->v) < 1e-3 && fabs(p->f - w) < 0.02 * w;
+}
+
+/* How long the brake may take before the run gives up waiting (s): it brings
+ * the piston to rest in a few GR_PISTON_BRAKE_TIME. */
+#define PISTON_REST_MAX_TIME 0.5
 
 /* Whether the stage has run for `limit` seconds at clock t. */
 static int time_up(const GrSim *sim, double limit, double t)
@@ -194,8 +268,27 @@ static int time_up(const GrSim *sim, double limit, double t)
     return t - sim->run.stage_t0 >= limit - 0.5 * sim->dt;
 }
 
-/* The stage's stop condition; NULL while it goes on. */
+static const char *stage_condition(GrSim *sim, int *timeout, GrError *err, GrStatus *fail);
+
+/* The stage's stop condition; NULL while it goes on. A stage that ends is
+ * checked against the energy guard first, wherever its clock stopped it. */
 static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus *fail)
+{
+    const char *why = stage_condition(sim, timeout, err, fail);
+    if (!why || *fail != GR_OK || strcmp(why, "instant") == 0)
+        return why;
+    GrStatus s = gr_kick_flush(sim, err);
+    if (s == GR_OK && !sim->run.energy_stale)
+        s = gr_energy_check(sim, err);
+    if (s != GR_OK) {
+        *fail = s;
+        *timeout = 0;
+        return "error";
+    }
+    return why;
+}
+
+static const char *stage_condition(GrSim *sim, int *timeout, GrError *err, GrStatus *fail)
 {
     GrRun *run = &sim->run;
     const GrStage *st = &sim->scene.stages[run->stage];
@@ -205,14 +298,18 @@ static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus 
     switch (st->type) {
     case GR_STAGE_FILL:
         if (due) {
-            int any;
+            int any = 0;
             GrStatus s = gr_kick_flush(sim, err);
+            if (s == GR_OK)
+                s = energy_guard(sim, err);
             if (s == GR_OK)
                 s = gr_fill_step(sim, &any, err);
             if (s != GR_OK) {
                 *fail = s;
                 return "error";
             }
+            if (any)
+                run->energy_stale = 1; /* the batch brought its own energy */
             if (!any && gr_fill_done(sim))
                 return "condition";
         }
@@ -220,6 +317,8 @@ static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus 
     case GR_STAGE_SETTLE:
         if (due) {
             GrStatus fs = gr_kick_flush(sim, err);
+            if (fs == GR_OK)
+                fs = energy_guard(sim, err);
             if (fs != GR_OK) {
                 *fail = fs;
                 return "error";
@@ -243,10 +342,26 @@ static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus 
         break;
     case GR_STAGE_DISCHARGE:
         if (due) {
+            GrStatus fs = run->step % ENERGY_PERIOD == 0 ? gr_kick_flush(sim, err) : GR_OK;
+            if (fs == GR_OK)
+                fs = energy_guard(sim, err);
+            if (fs != GR_OK) {
+                *fail = fs;
+                return "error";
+            }
             long in = gr_grains_in_silo(sim);
             run->in_silo = in;
             if (in <= st->grains_left)
                 return "condition";
+            if (run->rest_t0 >= 0.0) {
+                /* the flow has stopped: wait for the braked piston to rest on
+                 * what is left, carrying its weight */
+                if (piston_at_rest(sim))
+                    return "piston_rest";
+                if (run->time - run->rest_t0 > PISTON_REST_MAX_TIME)
+                    return "stall";
+                break;
+            }
             if (st->stall_time > 0 && run->time - run->stage_t0 > st->stall_time) {
                 /* a flat base keeps a residual heap that only trickles: the
                  * flow has ended when the last stall_time saw fewer than
@@ -261,12 +376,30 @@ static const char *stage_check(GrSim *sim, int *timeout, GrError *err, GrStatus 
                         hi = mid;
                 }
                 long recent = sim->nexits - lo;
-                if ((double)recent < 1.0 + 0.005 * (double)run->grains_at_start)
-                    return "stall";
+                if ((double)recent < 1.0 + 0.005 * (double)run->grains_at_start) {
+                    if (!sim->piston.active)
+                        return "stall";
+                    /* A rigid piston on the last few grains bounces for a
+                     * long time: the contacts' damping is set for a grain's
+                     * mass, and against the piston's it is sqrt(m/M) as
+                     * strong. The flow is over, so a brake brings it to rest
+                     * and the run ends with the piston carrying its weight. */
+                    run->rest_t0 = run->time;
+                    sim->piston.brake = 1;
+                }
             }
         }
         break;
     case GR_STAGE_RUN:
+        if (due) {
+            GrStatus fs = gr_kick_flush(sim, err);
+            if (fs == GR_OK)
+                fs = energy_guard(sim, err);
+            if (fs != GR_OK) {
+                *fail = fs;
+                return "error";
+            }
+        }
         if (time_up(sim, st->max_time, run->time))
             return "condition";
         break;

@@ -3,6 +3,7 @@
  * keyed by grain ids, the piston, the stage machine and the random stream),
  * and a hash of the scene parts it depends on. */
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -53,8 +54,10 @@ static void hash_wall(Fnv *f, const GrWall *w, int with_mass)
     fnv_i(f, w->plugged);
     fnv_i(f, w->active_at_start);
     fnv_d(f, w->z_start);
-    if (with_mass)
+    if (with_mass) {
         fnv_d(f, w->mass);
+        fnv_d(f, w->overweight);
+    }
 }
 
 static void hash_stage(Fnv *f, const GrStage *s)
@@ -70,15 +73,22 @@ static void hash_stage(Fnv *f, const GrStage *s)
     fnv_d(f, s->ramp_time);
 }
 
-/* The first part of a state's scene hash: the parts fixed for the whole run,
- * the explicit grains among them. The engine computes it once, at creation,
- * and keeps no copy of the grain arrays. */
-uint64_t gr_scene_hash_prefix(const GrScene *sc)
+/* The scene parts a state depends on, each hashed on its own so that a
+ * mismatch can name what differs. The fixed parts (seed and gravity,
+ * materials, grains) are taken once, at creation: the engine keeps no copy of
+ * the grain arrays. */
+static uint64_t hash_base(const GrScene *sc)
 {
     Fnv f = {0xcbf29ce484222325ull};
     fnv_i(&f, sc->seed);
     for (int a = 0; a < 3; a++)
         fnv_d(&f, sc->gravity[a]);
+    return f.h;
+}
+
+static uint64_t hash_materials(const GrScene *sc)
+{
+    Fnv f = {0xcbf29ce484222325ull};
     fnv_i(&f, sc->nmaterials);
     for (int m = 0; m < sc->nmaterials; m++) {
         fnv_d(&f, sc->materials[m].youngs_modulus);
@@ -89,6 +99,12 @@ uint64_t gr_scene_hash_prefix(const GrScene *sc)
             fnv_d(&f, sc->laws[m][k].friction);
         }
     }
+    return f.h;
+}
+
+static uint64_t hash_grains(const GrScene *sc)
+{
+    Fnv f = {0xcbf29ce484222325ull};
     const GrFill *fl = &sc->fill;
     fnv_i(&f, fl->count);
     fnv_i(&f, fl->material);
@@ -114,36 +130,113 @@ uint64_t gr_scene_hash_prefix(const GrScene *sc)
     return f.h;
 }
 
-/* The scene parts a state saved in stage `stage` depends on, continuing the
- * prefix. The piston's mass enters only once the piston is on the grains. */
-static uint64_t scene_hash(const GrScene *sc, uint64_t prefix, int stage, int begun,
-                           int piston_active)
+void gr_scene_hash_fixed(const GrScene *sc, uint64_t fixed[GR_PART_FIXED])
 {
-    Fnv f = {prefix};
-    fnv_i(&f, sc->nwalls);
-    for (int w = 0; w < sc->nwalls; w++)
-        hash_wall(&f, &sc->walls[w], sc->walls[w].type != GR_WALL_PISTON || piston_active);
+    fixed[GR_PART_BASE] = hash_base(sc);
+    fixed[GR_PART_MATERIALS] = hash_materials(sc);
+    fixed[GR_PART_GRAINS] = hash_grains(sc);
+}
+
+/* A piston not yet laid on the grains is no part of the state: a packing
+ * settled without one starts a forced discharge, and the other way round.
+ * Its mass enters only once it is laid. */
+static int wall_in_state(const GrWall *w, int piston_laid)
+{
+    return w->type != GR_WALL_PISTON || w->active_at_start || piston_laid;
+}
+
+/* The parts for a state saved in stage `stage` (begun or not), continuing the
+ * fixed ones: numerics, the stages run so far, the walls in the state (their
+ * scene indices in `index`, in order). */
+static void scene_parts(const GrScene *sc, const uint64_t fixed[GR_PART_FIXED], int stage,
+                        int begun, int piston_laid, uint64_t part[GR_STATE_NPARTS],
+                        int index[GR_MAX_WALLS])
+{
+    memset(part, 0, GR_STATE_NPARTS * sizeof *part);
+    memcpy(part, fixed, GR_PART_FIXED * sizeof *part);
+    Fnv f = {0xcbf29ce484222325ull};
     const GrNumerics *nu = &sc->numerics;
     fnv_d(&f, nu->dt);
     fnv_d(&f, nu->skin);
     fnv_d(&f, nu->exit_depth);
     fnv_i(&f, nu->sync_every);
+    part[GR_PART_NUMERICS] = f.h;
+    f.h = 0xcbf29ce484222325ull;
     int upto = stage + (begun ? 1 : 0);
     if (upto > sc->nstages)
         upto = sc->nstages;
+    fnv_i(&f, upto);
     for (int k = 0; k < upto; k++)
         hash_stage(&f, &sc->stages[k]);
+    part[GR_PART_STAGES] = f.h;
+    int n = 0;
+    for (int w = 0; w < sc->nwalls && w < GR_MAX_WALLS; w++) {
+        if (!wall_in_state(&sc->walls[w], piston_laid))
+            continue;
+        f.h = 0xcbf29ce484222325ull;
+        hash_wall(&f, &sc->walls[w], sc->walls[w].type == GR_WALL_PISTON);
+        if (index)
+            index[n] = w;
+        part[GR_PART_WALLS + n++] = f.h | 1; /* never 0: 0 marks no wall */
+    }
+    part[GR_PART_NWALLS] = (uint64_t)n;
+}
+
+static uint64_t combine(const uint64_t part[GR_STATE_NPARTS])
+{
+    Fnv f = {0xcbf29ce484222325ull};
+    fnv_bytes(&f, part, GR_STATE_NPARTS * sizeof *part);
     return f.h;
 }
 
 uint64_t gr_scene_state_hash(const GrScene *scene, int stage)
 {
     int piston = 0;
-    for (int w = 0; w < scene->nwalls; w++)
-        piston |= scene->walls[w].type == GR_WALL_PISTON && scene->walls[w].active_at_start;
     for (int k = 0; k < stage && k < scene->nstages; k++)
         piston |= scene->stages[k].type == GR_STAGE_ADD_PISTON;
-    return scene_hash(scene, gr_scene_hash_prefix(scene), stage, 0, piston);
+    uint64_t fixed[GR_PART_FIXED], part[GR_STATE_NPARTS];
+    gr_scene_hash_fixed(scene, fixed);
+    scene_parts(scene, fixed, stage, 0, piston, part, NULL);
+    return combine(part);
+}
+
+/* What differs between a state's parts and the scene's, in words (index: the
+ * scene's walls in the state, from scene_parts). Returns 0 when they match. */
+static int parts_differ(const GrScene *sc, const uint64_t *saved, const uint64_t *mine, int stage,
+                        const int *index, char *why, size_t len)
+{
+    static const char *const what[] = {"the seed or gravity", "the materials or contact laws",
+                                       "the grains (fill or listed grains)",
+                                       "the numerics (dt, skin, exit_depth or sync_every)"};
+    for (int p = 0; p < GR_PART_STAGES; p++)
+        if (saved[p] != mine[p]) {
+            snprintf(why, len, "%s differ", what[p]);
+            return 1;
+        }
+    if (saved[GR_PART_STAGES] != mine[GR_PART_STAGES]) {
+        snprintf(why, len,
+                 "the %d stages run before it was saved differ from this scene's first "
+                 "%d (types, limits, walls they act on)",
+                 stage, stage);
+        return 1;
+    }
+    uint64_t ns = saved[GR_PART_NWALLS], nm = mine[GR_PART_NWALLS];
+    for (uint64_t k = 0; k < ns && k < nm; k++)
+        if (saved[GR_PART_WALLS + k] != mine[GR_PART_WALLS + k]) {
+            snprintf(why, len,
+                     "wall '%s' differs from the one it was settled in (type, shape, position, "
+                     "material, plug or piston mass)",
+                     sc->walls[index[k]].name);
+            return 1;
+        }
+    if (ns != nm) {
+        snprintf(why, len,
+                 "it was settled in %llu walls and this scene has %llu at that point (a piston "
+                 "not yet laid does not count)",
+                 (unsigned long long)ns, (unsigned long long)nm);
+        return 1;
+    }
+    return 0;
 }
 
 uint64_t gr_sim_state_hash(const GrSim *sim)
@@ -208,6 +301,7 @@ enum {
     I_LAST_SYNC,
     I_IN_SILO,
     I_PK_GRAINS,
+    I_BRAKE,
     I_COUNT
 };
 enum {
@@ -232,6 +326,9 @@ enum {
     R_PSTEPS,
     R_PT0,
     R_PRAMP,
+    R_PK_WD,
+    R_PK_OW,
+    R_REST_T0,
     R_COUNT
 };
 _Static_assert((int)I_COUNT <= (int)GR_STATE_NINT, "state ints");
@@ -361,11 +458,6 @@ GrStatus gr_sim_save(const GrSim *sim, GrState *out, GrError *err)
     I[I_FNZ] = (uint64_t)run->fields_nz;
     I[I_HAVE_PACKING] = (uint64_t)run->have_packing;
     I[I_PISTON_ACTIVE] = (uint64_t)sim->piston.active;
-    I[I_PISTON_WALL] = (uint64_t)(int64_t)sim->piston.wall;
-    uint64_t plug = 0;
-    for (int w = 0; w < sim->scene.nwalls; w++)
-        plug |= (uint64_t)(sim->plugged[w] != 0) << w;
-    I[I_PLUGGED] = plug;
     I[I_LAST_SYNC] = (uint64_t)(int64_t)run->last_sync_step;
     I[I_IN_SILO] = (uint64_t)run->in_silo;
     I[I_PK_GRAINS] = (uint64_t)run->packing.grains;
@@ -385,13 +477,34 @@ GrStatus gr_sim_save(const GrSim *sim, GrState *out, GrError *err)
     R[R_PK_PHI] = run->packing.solid_fraction;
     R[R_PK_QB] = run->packing.beverloo_rate;
     R[R_PK_PM] = run->packing.piston_mass;
+    R[R_PK_WD] = run->packing.w_d;
+    R[R_REST_T0] = run->rest_t0;
+    I[I_BRAKE] = (uint64_t)sim->piston.brake;
+    R[R_PK_OW] = run->packing.overweight;
     R[R_KE0] = run->settle_ke0;
     R[R_KE] = run->settle_ke;
     R[R_PSTEPS] = run->particle_steps;
     R[R_PT0] = sim->piston.t_laid;
     R[R_PRAMP] = sim->piston.ramp;
-    out->scene_hash = scene_hash(&sim->scene, sim->scene_prefix, run->stage, run->stage_begun,
-                                 sim->piston.active);
+    int index[GR_MAX_WALLS];
+    scene_parts(&sim->scene, sim->scene_fixed, run->stage, run->stage_begun, sim->piston.active,
+                out->parts, index);
+    out->scene_hash = combine(out->parts);
+    /* wall indices in the state count the walls in it, in order */
+    int slot[GR_MAX_WALLS];
+    for (int w = 0; w < GR_MAX_WALLS; w++)
+        slot[w] = -1;
+    for (uint64_t k = 0; k < out->parts[GR_PART_NWALLS]; k++)
+        slot[index[k]] = (int)k;
+    for (long k = 0; k < out->nwall; k++)
+        out->wall_index[k] = slot[out->wall_index[k]];
+    uint64_t packed = 0;
+    for (uint64_t k = 0; k < out->parts[GR_PART_NWALLS]; k++)
+        packed |= (uint64_t)(sim->plugged[index[k]] != 0) << k;
+    I[I_PLUGGED] = packed;
+    I[I_PISTON_WALL] =
+        (uint64_t)(int64_t)(sim->piston.wall >= 0 && sim->piston.active ? slot[sim->piston.wall]
+                                                                        : -1);
     return GR_OK;
 }
 
@@ -407,16 +520,19 @@ GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrSta
                      scene->nstages);
         return NULL;
     }
-    const uint64_t prefix = gr_scene_hash_prefix(scene);
-    uint64_t h = scene_hash(scene, prefix, stage, begun, (int)I[I_PISTON_ACTIVE]);
-    if (h != st->scene_hash) {
+    uint64_t fixed[GR_PART_FIXED], mine[GR_STATE_NPARTS];
+    int index[GR_MAX_WALLS];
+    gr_scene_hash_fixed(scene, fixed);
+    const int laid = (int)I[I_PISTON_ACTIVE];
+    scene_parts(scene, fixed, stage, begun, laid, mine, index);
+    char why[256];
+    if (parts_differ(scene, st->parts, mine, stage, index, why, sizeof why)) {
         gr_error_set(err, GR_ERR_MISMATCH, NULL,
-                     "the saved state does not belong to this scene: materials, grains, walls, "
-                     "numerics or the stages before stage %d differ",
-                     stage);
+                     "the saved state does not belong to this scene: %s", why);
         return NULL;
     }
-    GrSim *sim = gr_sim_alloc(scene, opt, prefix, err);
+    const int nin = (int)mine[GR_PART_NWALLS];
+    GrSim *sim = gr_sim_alloc(scene, opt, fixed, err);
     if (!sim)
         return NULL;
     if (st->n > sim->s.cap) {
@@ -463,19 +579,25 @@ GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrSta
     run->packing.solid_fraction = R[R_PK_PHI];
     run->packing.beverloo_rate = R[R_PK_QB];
     run->packing.piston_mass = R[R_PK_PM];
+    run->packing.w_d = R[R_PK_WD];
+    run->rest_t0 = R[R_REST_T0];
+    sim->piston.brake = (int)I[I_BRAKE];
+    run->energy_stale = 1; /* the guard takes its reference at the next check */
+    run->packing.overweight = R[R_PK_OW];
     run->settle_ke0 = R[R_KE0];
     run->settle_ke = R[R_KE];
     run->particle_steps = R[R_PSTEPS];
     sim->piston.active = (int)I[I_PISTON_ACTIVE];
-    sim->piston.wall = (int)(int64_t)I[I_PISTON_WALL];
+    int64_t pw = (int64_t)I[I_PISTON_WALL];
+    sim->piston.wall = laid && pw >= 0 && pw < nin ? index[pw] : -1;
     sim->piston.z = R[R_PZ];
     sim->piston.v = R[R_PV];
     sim->piston.f = R[R_PF];
     sim->piston.mass = R[R_PMASS];
     sim->piston.t_laid = R[R_PT0];
     sim->piston.ramp = R[R_PRAMP];
-    for (int w = 0; w < sim->scene.nwalls; w++)
-        sim->plugged[w] = (int)((I[I_PLUGGED] >> w) & 1);
+    for (int k = 0; k < nin; k++)
+        sim->plugged[index[k]] = (int)((I[I_PLUGGED] >> k) & 1);
     if (st->nexits > sim->exits_cap) {
         gr_error_set(err, GR_ERR_MISMATCH, NULL, "the saved state has more exits than grains");
         gr_sim_free(sim);
@@ -518,9 +640,10 @@ GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrSta
     c = 0;
     for (long k = 0; k < st->nwall; k++) {
         int64_t g = st->wall_grain[k];
-        if (g < 0 || g > maxid || where[g] < 0)
+        int32_t wk = st->wall_index[k];
+        if (g < 0 || g > maxid || where[g] < 0 || wk < 0 || wk >= nin)
             continue;
-        GrWallHit hit = {(int32_t)where[g], st->wall_index[k], {0, 0, 0}, {0, 0, 0}};
+        GrWallHit hit = {(int32_t)where[g], (int32_t)index[wk], {0, 0, 0}, {0, 0, 0}};
         memcpy(hit.xi, &st->wall_xi[3 * k], sizeof hit.xi);
         nb->wcarry[c++] = hit;
     }

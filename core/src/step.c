@@ -41,8 +41,9 @@ GrStatus gr_overlap_check(GrSim *sim, GrError *err)
     long g = sim->max_overlap_grain;
     return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
                         "stage %s, step %ld, t = %.9g s: grain %lld overlaps by %.3g%% of "
-                        "its diameter, beyond the limit of %.3g%% (numerics.max_overlap); "
-                        "the time step is too large or the scene too violent",
+                        "its diameter, beyond the limit of %.3g%% (numerics.max_overlap): "
+                        "the contact law no longer describes these grains (the time step is "
+                        "too large, or the load crushes them)",
                         gr_stage_label(sim), sim->run.step + 1, sim->run.time + sim->dt,
                         g >= 0 ? (long long)sim->s.id[g] : -1LL,
                         100.0 * sim->max_overlap / (2.0 * sim->s.pos[g >= 0 ? g : 0].w),

@@ -54,7 +54,10 @@ typedef struct GrWall {
     double orifice_radius; /* 0 for a closed base (m) */
     int plugged;           /* 1: the orifice starts closed by a plug */
     /* piston */
-    double mass;         /* kg */
+    double mass;         /* kg; 0 when given by overweight */
+    double overweight;   /* W / W_D (the paper's unit): the mass is set to overweight x
+                            W_D = 2 pi Rs^3 rho_b, rho_b measured on the packing as the
+                            piston is laid (gr_packing_measure); 0 when mass is given */
     int active_at_start; /* 0: laid on the packing by a GR_STAGE_ADD_PISTON stage */
     double z_start;      /* initial height of the lower face when active at start (m) */
 } GrWall;
@@ -132,7 +135,9 @@ typedef struct GrOutputs {
 typedef struct GrNumerics {
     double dt;                 /* s */
     double skin;               /* m, neighbour-list skin */
-    double max_overlap;        /* fraction of the smaller diameter that stops the run */
+    double max_overlap;        /* fraction of the smaller diameter that stops the run (default
+                                  0.5: past it the contact law no longer describes the grains;
+                                  blow-ups are caught by the energy guard) */
     int check_dt;              /* 1: refuse a dt beyond the stability limit (gr_scene_check) */
     double expected_max_speed; /* m/s for the dt check; 0 = estimate from the scene */
     double exit_depth;         /* m below the base plane where a grain leaves the scene */

@@ -53,14 +53,20 @@ typedef struct GrSiloInfo {
     double grain_density;  /* kg/m3 */
 } GrSiloInfo;
 
-/* The packing as the discharge starts (after the last settle). */
+/* The settled packing, measured once as the paper does, before the piston is
+ * laid or the plug removed (gr_packing_measure in fields.c: the one place
+ * these quantities are defined). */
 typedef struct GrPackingInfo {
-    long grains;         /* in the silo */
-    double fill_height;  /* m above the base: top of the column (piston face when present) */
-    double bulk_density; /* kg/m3 = grain mass in the silo / (pi Rs^2 fill_height) */
-    double solid_fraction;
-    double beverloo_rate; /* grains/s: C rho_b sqrt(g) (D - k d)^(5/2) / m */
-    double piston_mass;   /* kg, 0 without a piston */
+    long grains;           /* in the silo */
+    double fill_height;    /* h (m above the base): the mean free surface (the top of the
+                              highest grain in each 2d x 2d cell of the cross-section,
+                              averaged), or the piston's face for a piston there from the start */
+    double bulk_density;   /* rho_b (kg/m3) = grain mass in the silo / (pi Rs^2 h) */
+    double solid_fraction; /* grain volume in the silo / (pi Rs^2 h) */
+    double w_d;            /* W_D (kg) = 2 pi Rs^3 rho_b, the paper's unit of overweight */
+    double beverloo_rate;  /* Q_B (grains/s) = C rho_b sqrt(g) (D - k d)^(5/2) / m */
+    double piston_mass;    /* kg as laid, 0 without a piston */
+    double overweight;     /* W / W_D = piston_mass / w_d, 0 without a piston */
 } GrPackingInfo;
 
 typedef enum GrEventType { GR_EVENT_STAGE_BEGIN, GR_EVENT_STAGE_END, GR_EVENT_RUN_END } GrEventType;
@@ -244,8 +250,24 @@ uint64_t gr_sim_state_hash(const GrSim *sim);
  * contact histories, piston, stage progress, counters and the random stream.
  * Take it in on_sync (or after a stage ended). The formats layer stores it. */
 enum { GR_STATE_NINT = 32, GR_STATE_NREAL = 32 };
+/* The scene parts a state depends on, hashed one by one so that a mismatch
+ * names what differs: seed and gravity, materials, grains, numerics, the
+ * stages run so far, then the walls present in the state (a piston not yet
+ * laid is not), their count and one hash each. */
+enum {
+    GR_PART_BASE,
+    GR_PART_MATERIALS,
+    GR_PART_GRAINS,
+    GR_PART_FIXED, /* the parts above are fixed for a whole run */
+    GR_PART_NUMERICS = GR_PART_FIXED,
+    GR_PART_STAGES,
+    GR_PART_NWALLS,
+    GR_PART_WALLS,
+    GR_STATE_NPARTS = GR_PART_WALLS + GR_MAX_WALLS
+};
 typedef struct GrState {
-    uint64_t scene_hash; /* of the scene parts the state depends on */
+    uint64_t scene_hash;             /* of all the parts below */
+    uint64_t parts[GR_STATE_NPARTS]; /* see GR_PART_* */
     long n;
     int64_t *id;
     double *position, *velocity, *angular_velocity; /* 3n */
@@ -268,9 +290,12 @@ typedef struct GrState {
 GrStatus gr_sim_save(const GrSim *sim, GrState *out, GrError *err);
 void gr_state_free(GrState *state);
 /* A simulation of scene continued from state. The scene must match the one the
- * state was saved from in materials, grains, walls, numerics and in its stages up
- * to the saved stage (GR_ERR_MISMATCH otherwise); later stages and the piston mass
- * may differ, which is what lets one packing serve a sweep over W. */
+ * state was saved from in materials, grains, numerics, the walls present at the
+ * save and its stages up to the saved stage (GR_ERR_MISMATCH otherwise, with
+ * the part that differs named); later stages may differ, and so may a piston not
+ * yet laid (its mass, or whether there is one at all): a packing settled without
+ * a piston starts a forced discharge of the same silo and the other way round.
+ * Wall indices in the state count the walls present, in order. */
 GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrState *state,
                       GrError *err);
 /* The hash a state of this scene would carry when saved at the given stage. */
