@@ -1,0 +1,116 @@
+"""Submits the study's sweep to a running granaryd and fetches every view the
+analysis needs over HTTP, as a script of a user would (standard library only).
+
+usage: fetch.py URL SCENE.json OUT_DIR
+"""
+import json
+import os
+import sys
+import time
+import urllib.error
+import urllib.request
+
+OVERWEIGHTS = [0, 4, 20, 35, 114]
+BLOCK = 1000  # grains per block of grains remaining (the paper: 1e4 of 3e5)
+# The four column heights h_fill, in silo diameters, at which fields and
+# profiles are compared: the same grains remaining for every run.
+H_FILL_DS = [8.0, 5.0, 3.0, 1.5]
+
+
+def call(url, body=None):
+    data = json.dumps(body).encode() if body is not None else None
+    req = urllib.request.Request(url, data=data, method="POST" if data else "GET")
+    if data:
+        req.add_header("Content-Type", "application/json")
+    for attempt in range(20):
+        try:
+            with urllib.request.urlopen(req, timeout=120) as r:
+                return json.loads(r.read().decode())
+        except urllib.error.HTTPError as e:
+            if e.code in (429, 503) and attempt < 19:
+                time.sleep(2)
+                continue
+            raise SystemExit(f"{url}: HTTP {e.code}: {e.read().decode()[:500]}")
+        except urllib.error.URLError:
+            time.sleep(2)
+    raise SystemExit(f"{url}: no answer")
+
+
+def save(out, name, doc):
+    with open(os.path.join(out, name), "w") as f:
+        json.dump(doc, f)
+
+
+def main():
+    url, scene_path, out = sys.argv[1], sys.argv[2], sys.argv[3]
+    scene = json.load(open(scene_path))
+    t0 = time.time()
+    parent = os.environ.get("REPRO_PARENT")  # follow a sweep already submitted
+    if not parent:
+        job = call(f"{url}/processes/silo-sweep/execution",
+                   {"inputs": {"scene": scene, "overweights": OVERWEIGHTS}})
+        parent = job["jobID"]
+        print(f"sweep {parent} submitted", flush=True)
+    kids = []
+    last = ""
+    while True:
+        st = call(f"{url}/jobs/{parent}")
+        kids = (st.get("granary") or {}).get("children") or []
+        states = [k["status"] for k in kids]
+        line = f"{time.time() - t0:7.0f} s parent {st['status']} {st.get('progress', 0)}%, " \
+               f"children {states}"
+        if line != last:
+            print(line, flush=True)
+            last = line
+        if st["status"] in ("failed", "dismissed"):
+            raise SystemExit(f"the sweep failed: {st.get('message')}")
+        if kids and len(kids) == len(OVERWEIGHTS) and all(
+                s in ("successful", "failed") for s in states):
+            break
+        time.sleep(10)
+    wall = time.time() - t0
+    index = {"url": url, "parent": parent, "wall_s": wall, "block": BLOCK,
+             "h_fill_ds": H_FILL_DS, "runs": []}
+    for k in kids:
+        jid = k["jobID"]
+        info = call(f"{url}/jobs/{jid}")
+        w = k.get("overweight")
+        w = 0 if w is None else w
+        tag = f"w{w:g}"
+        summary = call(f"{url}/jobs/{jid}/results/summary")
+        flow = call(f"{url}/jobs/{jid}/results/flow")
+        series = call(f"{url}/jobs/{jid}/results/series?names=grains_in_silo,discharged,"
+                      "bottom_pressure,bottom_force,piston_z,piston_force,stage&max_points=6000")
+        blocks = call(f"{url}/jobs/{jid}/results/blocks?size={BLOCK}")
+        for name, doc in (("summary", summary), ("flow", flow), ("series", series),
+                          ("blocks", blocks), ("status", info)):
+            save(out, f"{tag}-{name}.json", doc)
+        geo = summary["geometry"]
+        pk = summary["packing"]
+        rs, d, ro = geo["silo_radius"], geo["grain_diameter"], geo["orifice_radius"]
+        n0 = pk["grains"]
+        h0 = pk["fill_height"]
+        chosen = []
+        for hds in H_FILL_DS:
+            remaining = n0 * (hds * 2 * rs) / h0
+            kblk = int((n0 - remaining) // BLOCK)
+            chosen.append(kblk)
+            for name in ("vz", "vr", "count"):
+                f = call(f"{url}/jobs/{jid}/results/field?name={name}&block={kblk}&size={BLOCK}")
+                save(out, f"{tag}-field-{name}-b{kblk}.json", f)
+            planes = {"vz": [d / 2, ro, rs, 2 * rs], "vr": [d, ro, rs, 2 * rs]}
+            for name, zs in planes.items():
+                for j, z in enumerate(zs):
+                    for scaled in (("false", "true") if name == "vz" else ("false",)):
+                        p = call(f"{url}/jobs/{jid}/results/profile?name={name}&z={z:.6g}"
+                                 f"&block={kblk}&size={BLOCK}&scaled={scaled}")
+                        s = "-scaled" if scaled == "true" else ""
+                        save(out, f"{tag}-profile-{name}{s}-z{j}-b{kblk}.json", p)
+        index["runs"].append({"w": w, "job": jid, "status": info["status"],
+                              "message": info.get("message"), "blocks": chosen, "tag": tag})
+        print(f"fetched {tag} ({info['status']})", flush=True)
+    save(out, "index.json", index)
+
+
+if __name__ == "__main__":
+    main()
