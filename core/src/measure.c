@@ -102,18 +102,23 @@ double gr_column_height(double grains_in_silo, double grain_volume, double solid
     return grains_in_silo * grain_volume / (solid_fraction * area);
 }
 
-/* Mean and rms of q over [a, b). */
-static void level_noise(const double *q, long a, long b, double *mean, double *rms)
+/* Mean of q over [a, b), and its noise: the rms difference of samples one
+ * window apart (lag) over sqrt(2), which a trend over the range barely
+ * touches, so a flow rising from the start does not pass for a noisy plateau. */
+static void level_noise(const double *q, long a, long b, long lag, double *mean, double *rms)
 {
     double m = 0.0;
     for (long i = a; i < b; i++)
         m += q[i];
     m /= (double)(b - a);
+    if (lag > (b - a) / 2)
+        lag = (b - a) / 2 > 0 ? (b - a) / 2 : 1;
     double v = 0.0;
-    for (long i = a; i < b; i++)
-        v += (q[i] - m) * (q[i] - m);
+    long k = 0;
+    for (long i = a; i + lag < b; i++, k++)
+        v += (q[i + lag] - q[i]) * (q[i + lag] - q[i]);
     *mean = m;
-    *rms = sqrt(v / (double)(b - a));
+    *rms = k > 0 ? sqrt(0.5 * v / (double)k) : 0.0;
 }
 
 /* Whether [a, b) is long enough to be a plateau: 8 samples over two windows. */
@@ -158,6 +163,9 @@ void gr_flow_analyse(const double *t, const double *discharged, const double *h,
     while (cap <= last && discharged[cap] < 0.9 * final)
         cap++;
 
+    long lag = 1; /* samples in one window: a window's rates are independent */
+    while (first + lag <= last && t[first + lag] - t[first] < window)
+        lag++;
     long end = first + (last - first + 1) / 4;
     if (end - first < 8)
         end = first + 8 < last + 1 ? first + 8 : last + 1;
@@ -165,7 +173,7 @@ void gr_flow_analyse(const double *t, const double *discharged, const double *h,
     double level = NAN, noise = NAN, t_lo = NAN;
     long dep = -1;
     for (int iter = 0; iter < 16; iter++) {
-        level_noise(q, first, end, &level, &noise);
+        level_noise(q, first, end, lag, &level, &noise);
         if (noise < 0.005 * level)
             noise = 0.005 * level;
         double t_hi = level + 3.0 * noise;
@@ -200,7 +208,7 @@ void gr_flow_analyse(const double *t, const double *discharged, const double *h,
     }
     out->has_plateau = 1;
     out->plateau_end = end;
-    level_noise(q, first, end, &level, &noise);
+    level_noise(q, first, end, lag, &level, &noise);
     out->plateau_level = level;
     out->plateau_noise = noise < 0.005 * level ? 0.005 * level : noise;
     out->steady_rate = ls_slope(t, discharged, first, end - 1);

@@ -35,8 +35,9 @@ double gr_column_height(double grains_in_silo, double grain_volume, double solid
  * The samples analysed run from the start-up's end (half a window after the
  * first sample, and 3% of the grains out) to half a window before the last
  * grain left (so that no window straddles the flow's end). The plateau starts
- * there; its level is the mean q of its samples and its noise their rms
- * (floored at 0.5% of the level). A rise is confirmed when q stays above the
+ * there; its level is the mean q of its samples and its noise the rms
+ * difference of samples one window apart over sqrt(2) (a trend barely touches
+ * it; floored at 0.5% of the level). A rise is confirmed when q stays above the
  * level plus 3 noise for the rest of the analysed samples, over at least two
  * windows; it began where that excursion last came up through the level plus
  * 1 noise: h' is h there (interpolated), and the plateau ends there. Level,
