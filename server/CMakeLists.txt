@@ -19,8 +19,12 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/web/dist)
 endif()
 install(FILES ${PROJECT_SOURCE_DIR}/api/API.md DESTINATION share/doc/granary)
 
-# End-to-end tests against a real daemon (python3, standard library only).
-find_program(PYTHON3 python3)
+# End-to-end tests against a real daemon (python3; h5py, Debian's python3-h5py,
+# to read result files). Debian's python3 first: the modules deploy/packages.sh
+# installs are its own, not those of another python3 earlier in PATH.
+find_program(GRANARY_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+find_program(GRANARY_PYTHON3 python3)
+set(PYTHON3 ${GRANARY_PYTHON3})
 file(GLOB SERVER_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/server/test_*.py)
 if(PYTHON3)
   foreach(t ${SERVER_TESTS})

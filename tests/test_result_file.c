@@ -377,6 +377,55 @@ static void test_resume(const GrScene *scene, long at)
     check_complete(path);
 }
 
+/* A child writes the settle and the discharge's begin up to step 1490 but no
+ * particle frame yet, and dies; the parent resumes at step 1490, when 49 grains
+ * have gone: the frames keep the file's N rows, grain id in row id. */
+static void test_resume_before_frames(const GrScene *scene)
+{
+    char path[128];
+    snprintf(path, sizeof path, "%s/noframes.h5", dir);
+    pid_t pid = fork();
+    if (pid == 0) {
+        GrError err = {0};
+        GrResultWriter *w = gr_result_create(path, scene, "{}", &err);
+        if (!w)
+            _exit(2);
+        GrObserver o = gr_result_observer(w);
+        feed(&o, 0, DISCHARGE_AT - 1); /* the stage events, records to 990, no frame */
+        series(&o, DISCHARGE_AT, 1490);
+        _exit(gr_result_flush(w, &err) == GR_OK && check_failures == 0 ? 0 : 3);
+    }
+    int status = 0;
+    waitpid(pid, &status, 0);
+    CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0, "child writer exit %d", status);
+    GrError err = {0};
+    GrResultWriter *w = gr_result_resume(path, 1490, &err);
+    CHECK(w != NULL, "resume before the first frame: %s", err.message);
+    if (!w)
+        return;
+    GrObserver o = gr_result_observer(w);
+    feed(&o, 1500, END_AT); /* first frame at 1500: 950 grains, ids 50..999 */
+    CHECK(gr_result_finish(w, &err) == GR_OK, "finish: %s", err.message);
+    hid_t f = H5Fopen(path, H5F_ACC_RDONLY, H5P_DEFAULT);
+    CHECK(f >= 0, "%s opens", path);
+    if (f < 0)
+        return;
+    hsize_t d[4] = {0};
+    CHECK(dims(f, "/particles/grains/position/value", d) == 3 && d[1] == NGRAINS && d[2] == 3,
+          "resumed before its first frame: position rows %llu, expected %d",
+          (unsigned long long)d[1], NGRAINS);
+    CHECK(dims(f, "/particles/grains/id/value", d) == 2 && d[1] == NGRAINS, "id rows %llu",
+          (unsigned long long)d[1]);
+    int64_t *id = read_all(f, "/particles/grains/id/value", H5T_NATIVE_INT64, 8);
+    double *x = read_all(f, "/particles/grains/position/value", H5T_NATIVE_DOUBLE, 8);
+    CHECK(id[10] == -1 && id[60] == 60 && id[NGRAINS - 1] == NGRAINS - 1,
+          "grain id in row id (%lld %lld)", (long long)id[10], (long long)id[60]);
+    CHECK(x[3 * 60 + 1] == 60.1 && isnan(x[3 * 10]), "position of grain 60 in its row");
+    free(id);
+    free(x);
+    H5Fclose(f);
+}
+
 /* A run stopped at a checkpoint (step 1490) closes its writer keeping the .part,
  * and a later process resumes and completes it. */
 static void test_close_resume(const GrScene *scene)
@@ -423,6 +472,8 @@ int main(void)
     test_resume(&scene, DISCHARGE_AT);
     printf("closed and resumed run\n");
     test_close_resume(&scene);
+    printf("resumed before the first particle frame\n");
+    test_resume_before_frames(&scene);
     char cmd[160];
     if (getenv("GRANARY_KEEP_RESULT"))
         printf("files kept in %s\n", dir);

@@ -274,6 +274,28 @@ static GrStatus stages_truncate(GrResultWriter *w, long step, GrError *err)
     return st;
 }
 
+static GrStatus resume_particle_rows(GrResultWriter *w, GrError *err)
+{
+    if (h5u_exists(w->file, "/particles/grains/id/value")) {
+        hsize_t rows = 0, per = 0;
+        GrStatus st = h5u_rows(w->file, "/particles/grains/id/value", &rows, &per, err);
+        w->particle_rows = (long)per;
+        return st;
+    }
+    int64_t total = -1;
+    hid_t p = H5Gopen2(w->file, "/parameters", H5P_DEFAULT);
+    GrStatus st = p < 0 ? gr_error_set(err, GR_ERR_IO, NULL, "HDF5: cannot open '/parameters'")
+                        : h5u_read_attr_i64(p, "total_grains", &total, err);
+    if (p >= 0)
+        H5Gclose(p);
+    if (st == GR_OK && total < 0)
+        st = gr_error_set(err, GR_ERR_IO, NULL, "'%s': /parameters total_grains is %lld", w->part,
+                          (long long)total);
+    if (st == GR_OK)
+        w->particle_rows = (long)total;
+    return st;
+}
+
 GrResultWriter *gr_result_resume(const char *path, long step, GrError *err)
 {
     GrResultWriter *w = writer_new(path, err);
@@ -296,6 +318,12 @@ GrResultWriter *gr_result_resume(const char *path, long step, GrError *err)
         st = gr_error_set(err, GR_ERR_IO, NULL, "HDF5: cannot drop '/derived'");
     if (st == GR_OK && H5Fflush(w->file, H5F_SCOPE_GLOBAL) < 0)
         st = gr_error_set(err, GR_ERR_IO, NULL, "cannot flush '%s'", w->part);
+    /* The particle frames keep the file's N rows, one per grain id: from the
+     * frames already written, else from the grain count the file was made for
+     * (a run resumed before its first frame would otherwise size them by the
+     * grains still in the silo). */
+    if (st == GR_OK && h5u_exists(w->file, "/particles/grains"))
+        st = resume_particle_rows(w, err);
     w->last_series_step = gr_result_last_step(w->file, "/observables/grains/step");
     w->last_field_step = gr_result_last_step(w->file, "/fields/step");
     w->last_particle_step = gr_result_last_step(w->file, "/particles/grains/position/step");

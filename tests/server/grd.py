@@ -152,3 +152,68 @@ def h5_attr(path, obj, name):
     start = out.index("DATA {") + len("DATA {")
     body = out[start:out.index("}", start)].strip()
     return body.strip('"') if body.startswith('"') else float(body.split()[0])
+
+
+def h5_differences(a, b, skip_attrs=()):
+    """Every difference between two HDF5 files, read with h5py: the objects
+    present, each dataset's type, shape and values (NaN equal to NaN, floats
+    compared bit for bit otherwise) and every attribute of every object.
+    skip_attrs holds "object@name" pairs left out of the comparison. Returns
+    (differences, counts) with counts of datasets and attributes compared."""
+    import h5py  # Debian's python3-h5py
+
+    import numpy as np
+
+    def same(x, y):
+        x, y = np.asarray(x), np.asarray(y)
+        if x.shape != y.shape or x.dtype != y.dtype:
+            return False
+        if x.dtype.kind in "OU":  # variable-length strings
+            return bool(np.array_equal(x, y))
+        return x.tobytes() == y.tobytes()  # bit for bit, NaN included
+
+    diffs, counts = [], {"datasets": 0, "attributes": 0, "groups": 0}
+    env = os.environ.get("HDF5_USE_FILE_LOCKING")
+    os.environ["HDF5_USE_FILE_LOCKING"] = "FALSE"
+    try:
+        with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
+            def names(g, prefix="", out=None):
+                # every link, hard links included (h5py's visit sees an object once)
+                out = ["/"] if out is None else out
+                for k in g.keys():
+                    out.append(f"{prefix}/{k}")
+                    if isinstance(g[k], h5py.Group):
+                        names(g[k], f"{prefix}/{k}", out)
+                return out
+            na, nb = names(fa), names(fb)
+            for n in sorted(set(na) ^ set(nb)):
+                diffs.append(f"{n}: only in {'the first' if n in na else 'the second'} file")
+            for n in sorted(set(na) & set(nb)):
+                oa, ob = fa[n], fb[n]
+                if isinstance(oa, h5py.Dataset) != isinstance(ob, h5py.Dataset):
+                    diffs.append(f"{n}: a dataset in one file, a group in the other")
+                    continue
+                if isinstance(oa, h5py.Dataset):
+                    counts["datasets"] += 1
+                    if oa.dtype != ob.dtype or oa.shape != ob.shape:
+                        diffs.append(f"{n}: {oa.dtype}{oa.shape} against {ob.dtype}{ob.shape}")
+                    elif not same(oa[()], ob[()]):
+                        diffs.append(f"{n}: values differ")
+                else:
+                    counts["groups"] += 1
+                ka, kb = set(oa.attrs.keys()), set(ob.attrs.keys())
+                for k in sorted(ka ^ kb):
+                    if f"{n}@{k}" not in skip_attrs:
+                        diffs.append(f"{n}@{k}: only in {'the first' if k in ka else 'the second'}")
+                for k in sorted(ka & kb):
+                    if f"{n}@{k}" in skip_attrs:
+                        continue
+                    counts["attributes"] += 1
+                    if not same(oa.attrs[k], ob.attrs[k]):
+                        diffs.append(f"{n}@{k}: {oa.attrs[k]!r} against {ob.attrs[k]!r}")
+    finally:
+        if env is None:
+            del os.environ["HDF5_USE_FILE_LOCKING"]
+        else:
+            os.environ["HDF5_USE_FILE_LOCKING"] = env
+    return diffs, counts

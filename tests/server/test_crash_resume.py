@@ -1,14 +1,25 @@
 """Crash safety: kill -9 during a run, restart, the job resumes from its last
-checkpoint and its result equals an uninterrupted run's exactly (series and
-derived numbers); a SIGTERM in the middle of a run also leaves it resumable;
-a queued job survives both."""
+checkpoint and its result file equals an uninterrupted run's exactly: every
+object, every dataset's type, shape and values bit for bit (/particles
+included) and every attribute; a SIGTERM in the middle of a run also leaves it
+resumable; a queued job survives both."""
 import os
 import time
 
 import grd
 import scenes
 
-SCENE = scenes.lattice_silo(n=300, settle_time=0.25, discharge_time=0.5)
+SCENE = scenes.lattice_silo(n=300, settle_time=0.02, discharge_time=0.5)
+# Particle frames every 40000 steps (0.2 s) in the discharge, which begins at
+# step 4000: the kill after the first checkpoint (0.2 s of wall time, 15,000 to
+# 30,000 steps here) falls in the discharge before the first frame, where a
+# resumed file once sized its frames by the grains still in the silo.
+PARTICLES_EVERY = 40000
+SCENE["outputs"]["particles"] = {"every": PARTICLES_EVERY}
+# Attributes that may legitimately differ between the two files. None does:
+# the result file holds no wall-clock time, host or job id (the author is the
+# same user, the engine the same build). An entry here needs its reason.
+SKIP_ATTRS = ()
 # Checkpoints every 0.2 s: the job (about 1 s in a release build) must still be
 # running when it is killed just after its first checkpoint, and again at its
 # SIGTERM after the next one (with checkpoints every 0.5 s and a kill 0.3 s
@@ -42,6 +53,17 @@ def compare(a, b, what):
     fa = grd.h5_values(a, "/fields/vz")
     fb = grd.h5_values(b, "/fields/vz")
     grd.check(fa == fb, f"{what}: fields vz identical ({len(fa)} values)")
+    # The whole file: every object, dataset and attribute.
+    diffs, n = grd.h5_differences(a, b, SKIP_ATTRS)
+    for line in diffs[:20]:
+        print("     " + line)
+    grd.check(not diffs and n["datasets"] > 70,
+              f"{what}: whole files identical ({n['groups']} groups, {n['datasets']} datasets, "
+              f"{n['attributes']} attributes; {len(diffs)} differences)")
+    pb = grd.h5_values(b, "/particles/grains/id/value")
+    frames = len(grd.h5_values(b, "/particles/grains/position/step"))
+    grd.check(frames > 0 and len(pb) == 300 * frames,
+              f"{what}: {frames} particle frames of 300 rows ({len(pb)} ids)")
 
 
 d = grd.Daemon(*ARGS)
@@ -64,7 +86,8 @@ try:
         import shutil
         shutil.copytree(d.dir, os.environ["CRASH_COPY"], dirs_exist_ok=True)
     step_killed = g["granary"]["checkpoint_step"]
-    print(f"killed -9 after the checkpoint at step {step_killed}")
+    print(f"killed -9 after the checkpoint at step {step_killed}"
+          + (" (before the first particle frame)" if step_killed < PARTICLES_EVERY else ""))
 
     d.start()
     g = d.get(f"/jobs/{job}").json()
