@@ -7,7 +7,8 @@
  * written. HDF5's global lock serialises single calls only: between a view's
  * "how long is this dataset" and its read, the writer could extend it. So a
  * view of a running job holds that job's io lock (app.h), which the worker
- * takes around every writer call. The finished file is served as it is. */
+ * takes around every writer call. The finished file is served as it is, that
+ * of a failed job too (finished as failed, its outcome in the summary). */
 #include <fcntl.h>
 #include <limits.h>
 #include <microhttpd.h>
@@ -96,9 +97,18 @@ static void not_ready(const GrdRequest *rq, GrdResponse *rs, const GrdJob *job)
     }
 }
 
+/* A job whose run failed but kept its result file (finished as failed: the
+ * file's root @status says so) serves what was measured. */
+static int failed_with_file(const GrdJob *job, const char *path)
+{
+    return strcmp(job->status, "failed") == 0 && grd_file_exists(path);
+}
+
 static void serve_file(const GrdRequest *rq, GrdResponse *rs, const GrdJob *job, const char *path)
 {
-    int fd = strcmp(job->status, "successful") == 0 ? open(path, O_RDONLY | O_CLOEXEC) : -1;
+    int fd = strcmp(job->status, "successful") == 0 || failed_with_file(job, path)
+                 ? open(path, O_RDONLY | O_CLOEXEC)
+                 : -1;
     struct stat st;
     if (fd < 0 || fstat(fd, &st) != 0) {
         if (fd >= 0) {
@@ -171,7 +181,8 @@ int grd_route_results(const GrdRequest *rq, GrdResponse *rs)
         grd_job_free(&job);
         return 1;
     }
-    int readable = strcmp(job.status, "successful") == 0 || strcmp(job.status, "running") == 0;
+    int readable = strcmp(job.status, "successful") == 0 || strcmp(job.status, "running") == 0 ||
+                   failed_with_file(&job, path);
     char part[PATH_MAX + 8];
     snprintf(part, sizeof part, "%s.part", path);
     if (!readable || (!grd_file_exists(path) && !grd_file_exists(part))) {

@@ -1,8 +1,11 @@
 /* statusInfo: the database row, the running worker's live numbers on top (they
- * are fresher than the rate-limited row), links to results and to a sweep's
- * parent and children. */
+ * are fresher than the rate-limited row), links to results (a failed job's
+ * too when it kept its partial result; granary.result says which) and to a
+ * sweep's parent and children. */
 #include "status.h"
+#include "util.h"
 
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -23,6 +26,26 @@ static json_t *link(const char *href, const char *rel, const char *title)
                      "title", title);
 }
 
+/* What the job's result file holds: "complete", "running" (growing), "failed"
+ * (a failed run kept what it measured: partial, its error in the file and in
+ * the results summary's outcome), or NULL (no result). */
+static const char *result_outcome(GrdApp *app, const GrdJob *job)
+{
+    if (strcmp(job->status, "successful") == 0) {
+        return "complete";
+    }
+    if (strcmp(job->status, "running") == 0) {
+        return "running";
+    }
+    char path[PATH_MAX];
+    if (strcmp(job->status, "failed") == 0 &&
+        grd_job_path(path, sizeof path, app->cfg.data_dir, job->id, "result.h5") == 0 &&
+        grd_file_exists(path)) {
+        return "failed";
+    }
+    return NULL;
+}
+
 json_t *grd_status_info(GrdApp *app, const GrdJob *job)
 {
     GrdProgress live = job->live;
@@ -39,7 +62,8 @@ json_t *grd_status_info(GrdApp *app, const GrdJob *job)
     snprintf(href, sizeof href, "/jobs/%s", job->id);
     json_array_append_new(links, link(href, "self", "this job"));
     int sweep_parent = strcmp(job->process, "silo-sweep") == 0 && !job->parent[0];
-    if (!sweep_parent && (strcmp(job->status, "successful") == 0 || running)) {
+    const char *outcome = sweep_parent ? NULL : result_outcome(app, job);
+    if (outcome) {
         snprintf(href, sizeof href, "/jobs/%s/results", job->id);
         json_array_append_new(
             links, link(href, "http://www.opengis.net/def/rel/ogc/1.0/results", "results"));
@@ -75,6 +99,9 @@ json_t *grd_status_info(GrdApp *app, const GrdJob *job)
                   (running && live.eta_s >= 0) ? json_real(live.eta_s) : json_null(), "error",
                   str_or_null(job->error), "parent", str_or_null(job->parent), "children", children,
                   "overweight", num_or_null(job->overweight));
+    if (g) {
+        json_object_set_new(g, "result", str_or_null(outcome));
+    }
     if (g && job->checkpoint_step >= 0) {
         json_object_set_new(g, "checkpoint_step", json_integer(job->checkpoint_step));
     }

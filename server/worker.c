@@ -19,6 +19,10 @@
  * The result writer has no "close and keep" call, so the .part file is parked
  * under another name before gr_result_abort() deletes it, then put back.
  *
+ * Failure: a run the engine stops with an error finishes its result file as
+ * failed (gr_result_finish_failed: what was measured, the error, stage, step
+ * and time in its root attributes) and keeps it; its checkpoints go.
+ *
  * Sweeps: the parent runs the scene with overweight 0 until the stage after the
  * last settle (the piston or plug stage), saves that packing, and enqueues one
  * child per overweight, restored from it. */
@@ -506,6 +510,7 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
                       .progress_interval_s = 0.5};
     gr_error_clear(&err);
     GrStatus rc = gr_sim_run(r->sim, &obs, &err);
+    GrRunError fe = gr_run_error_of(r->sim, rc, &err); /* where it stopped, if it failed */
     gr_sim_free(r->sim);
     r->sim = NULL;
     gr_scene_free(&scene);
@@ -541,8 +546,18 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
         char msg[512];
         snprintf(msg, sizeof msg, "the engine stopped: %s", gr_status_name(rc));
         if (r->writer) {
+            /* What was measured stays, finished as failed (the file says where
+             * and why); only a result file that cannot be written goes. */
+            GrError ferr;
+            gr_error_clear(&ferr);
             pthread_mutex_lock(&slot->io);
-            gr_result_abort(r->writer);
+            if (gr_result_finish_failed(r->writer, &fe, &ferr) == GR_OK) {
+                snprintf(msg, sizeof msg, "the engine stopped: %s; the partial result is kept",
+                         gr_status_name(rc));
+            } else {
+                fprintf(stderr, "granaryd: job %s: the failed run's result file: %s\n", job->id,
+                        ferr.message);
+            }
             r->writer = NULL;
             pthread_mutex_unlock(&slot->io);
         }

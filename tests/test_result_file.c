@@ -294,6 +294,10 @@ static void check_complete(const char *path)
     CHECK(isnan(attr_d(f, "/derived", "onset_height")), "no onset in a steady discharge");
     attr_s(f, "/derived", "status", buf, sizeof buf);
     CHECK(strcmp(buf, "complete") == 0, "status '%s'", buf);
+    attr_s(f, "/", "status", buf, sizeof buf);
+    CHECK(strcmp(buf, "complete") == 0, "root status '%s'", buf);
+    CHECK(H5Aexists(f, "error") == 0 && H5Aexists(f, "error_step") == 0,
+          "no error attributes in a complete file");
     CHECK(dims(f, "/derived/flow_vs_height/rate", d) == 1 &&
               d[0] == (hsize_t)((END_AT - DISCHARGE_AT) / EVERY + 1),
           "flow_vs_height rows");
@@ -335,6 +339,101 @@ static void test_abort(const GrScene *scene)
     feed(&o, 0, 1500);
     gr_result_abort(w);
     CHECK(access(part, F_OK) != 0 && access(path, F_OK) != 0, "abort leaves no file");
+}
+
+/* A run that fails at step 1500 keeps its file under the final name, marked
+ * failed with the error, stage, step and time in the root attributes, its
+ * series and frames as measured and /derived "partial"; a writer whose own
+ * writes failed removes its file. */
+static void test_failed(const GrScene *scene)
+{
+    char path[128], part[136];
+    snprintf(path, sizeof path, "%s/kept.h5", dir);
+    snprintf(part, sizeof part, "%s.part", path);
+    GrError err = {0};
+    GrResultWriter *w = gr_result_create(path, scene, "{}", &err);
+    CHECK(w != NULL, "create: %s", err.message);
+    if (!w)
+        return;
+    GrObserver o = gr_result_observer(w);
+    feed(&o, 0, 1500); /* records to 1990, frames at 1000 and 1500 */
+    GrError run = {0};
+    gr_error_set(&run, GR_ERR_UNSTABLE, NULL, "grain 7 overlaps by 12%% of its diameter");
+    GrRunError e = gr_run_error_of(NULL, GR_ERR_UNSTABLE, &run);
+    CHECK(e.outcome == GR_RUN_FAILED && e.stage_index == -1 && e.step == 0,
+          "run error without a simulation: before the first stage");
+    snprintf(e.stage, sizeof e.stage, "discharge");
+    e.stage_index = 2;
+    e.step = 1990;
+    e.time = 1990 * DT;
+    CHECK(gr_result_finish_failed(w, &e, &err) == GR_OK, "finish failed: %s", err.message);
+    CHECK(access(part, F_OK) != 0 && access(path, F_OK) == 0, "a failed run keeps its file");
+    hid_t f = H5Fopen(path, H5F_ACC_RDONLY, H5P_DEFAULT);
+    CHECK(f >= 0, "failed result opens");
+    if (f < 0)
+        return;
+    char buf[128];
+    attr_s(f, "/", "status", buf, sizeof buf);
+    CHECK(strcmp(buf, "failed") == 0, "root status '%s'", buf);
+    attr_s(f, "/", "error", buf, sizeof buf);
+    CHECK(strstr(buf, "overlaps by 12%") != NULL, "root error '%s'", buf);
+    attr_s(f, "/", "error_code", buf, sizeof buf);
+    CHECK(strcmp(buf, gr_status_name(GR_ERR_UNSTABLE)) == 0, "error_code '%s'", buf);
+    attr_s(f, "/", "error_stage", buf, sizeof buf);
+    CHECK(strcmp(buf, "discharge") == 0, "error_stage '%s'", buf);
+    CHECK(attr_d(f, "/", "error_stage_index") == 2.0, "error_stage_index");
+    CHECK(attr_d(f, "/", "error_step") == 1990.0, "error_step");
+    CHECK_REL(attr_d(f, "/", "error_time"), 1990 * DT, 1e-15, "error_time (s)");
+    attr_s(f, "/derived", "status", buf, sizeof buf);
+    CHECK(strcmp(buf, "partial") == 0, "/derived status '%s' in a failed file", buf);
+    hsize_t d[4];
+    CHECK(dims(f, "/observables/grains_in_silo/value", d) == 1 && d[0] == 1990 / EVERY + 1,
+          "the failed run's records all there (%llu)", (unsigned long long)d[0]);
+    CHECK(dims(f, "/particles/grains/id/value", d) == 2 && d[0] == 2 && d[1] == NGRAINS,
+          "its two frames of N rows");
+    CHECK(dims(f, "/derived/flow_rate/value", d) == 1 && d[0] == (1990 - DISCHARGE_AT) / EVERY + 1,
+          "flow derived over the discharge's samples that exist (%llu)", (unsigned long long)d[0]);
+    CHECK_REL(attr_d(f, "/derived", "steady_rate"), Q, 1e-3, "steady rate of the part measured");
+    H5Fclose(f);
+
+    GrResultSummary sum;
+    CHECK(gr_result_summary(path, &sum, &err) == GR_OK, "summary: %s", err.message);
+    CHECK(!sum.complete && strcmp(sum.status, "failed") == 0, "summary status '%s'", sum.status);
+    CHECK(strcmp(sum.error_stage, "discharge") == 0 && sum.error_stage_index == 2 &&
+              sum.error_step == 1990 && strstr(sum.error, "overlaps") != NULL &&
+              strcmp(sum.error_code, gr_status_name(GR_ERR_UNSTABLE)) == 0,
+          "summary error fields");
+    CHECK_REL(sum.error_time, 1990 * DT, 1e-15, "summary error time (s)");
+
+    /* interrupted: the same with its own status */
+    snprintf(path, sizeof path, "%s/interrupted.h5", dir);
+    w = gr_result_create(path, scene, "{}", &err);
+    CHECK(w != NULL, "create: %s", err.message);
+    if (!w)
+        return;
+    o = gr_result_observer(w);
+    feed(&o, 0, 500);
+    GrRunError ie = gr_run_error_of(NULL, GR_ERR_INTERRUPTED, NULL);
+    CHECK(ie.outcome == GR_RUN_INTERRUPTED, "GR_ERR_INTERRUPTED is an interruption");
+    CHECK(gr_result_finish_failed(w, &ie, &err) == GR_OK, "finish interrupted: %s", err.message);
+    CHECK(gr_result_summary(path, &sum, &err) == GR_OK && strcmp(sum.status, "interrupted") == 0 &&
+              strcmp(sum.error_code, gr_status_name(GR_ERR_INTERRUPTED)) == 0 && !sum.complete,
+          "interrupted summary '%s' '%s'", sum.status, sum.error_code);
+
+    /* a writer whose own write failed: its file cannot be trusted and goes */
+    snprintf(path, sizeof path, "%s/broken.h5", dir);
+    snprintf(part, sizeof part, "%s.part", path);
+    w = gr_result_create(path, scene, "{}", &err);
+    CHECK(w != NULL, "create: %s", err.message);
+    if (!w)
+        return;
+    o = gr_result_observer(w);
+    GrFieldSnapshot bad = {0};
+    bad.step = 10;
+    CHECK(o.on_field(o.user, &bad, &err) != 0, "a field of 0 x 0 bins is refused");
+    e = gr_run_error_of(NULL, GR_ERR_IO, &err);
+    CHECK(gr_result_finish_failed(w, &e, &err) != GR_OK, "a broken writer's finish fails");
+    CHECK(access(part, F_OK) != 0 && access(path, F_OK) != 0, "and leaves no file");
 }
 
 /* A child writes up to step 2490 and dies without closing; the parent resumes
@@ -466,6 +565,8 @@ int main(void)
     test_complete(&scene);
     printf("aborted run\n");
     test_abort(&scene);
+    printf("failed and interrupted runs\n");
+    test_failed(&scene);
     printf("resumed run (checkpoint at step 1500)\n");
     test_resume(&scene, 1500);
     printf("resumed run (checkpoint at the discharge's first step)\n");

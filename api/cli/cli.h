@@ -28,8 +28,10 @@ int cli_info(int argc, char **argv);
  * holds the document and *scene the validated scene (gr_scene_free). */
 int cli_load_scene(const char *file, GrScene *scene, char **text, size_t *len);
 
-/* Prints the summary scalars of a result file (/packing, /derived); returns
- * CLI_OK or CLI_FAILED after printing why on stderr. */
+/* Prints the summary scalars of a result file (/packing, /derived), after a
+ * FAILED or INTERRUPTED banner when the file records such a run; returns CLI_OK
+ * for any other file, CLI_FAILED for those (or after printing on stderr why the
+ * file cannot be read). */
 int cli_print_result_summary(const char *path, FILE *out);
 
 #endif

@@ -1,6 +1,9 @@
-/* `granary info RESULT.h5`: the summary scalars of a result file. */
+/* `granary info RESULT.h5`: the summary scalars of a result file, after a
+ * FAILED or INTERRUPTED banner with the error, stage, step and time when the
+ * run did not complete (exit 1 then, 0 otherwise). */
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "cli.h"
 #include "granary/result_file.h"
@@ -21,7 +24,22 @@ int cli_print_result_summary(const char *path, FILE *out)
         fprintf(stderr, "%s: %s\n", path, err.message);
         return CLI_FAILED;
     }
-    fprintf(out, "%-22s %s\n", "status", s.complete ? "complete" : "incomplete");
+    int failed = strcmp(s.status, "failed") == 0, stopped = strcmp(s.status, "interrupted") == 0;
+    if (failed || stopped) {
+        /* first and loud: nothing below is a complete result */
+        fprintf(out, "%s: this run %s; the file holds what it measured until then\n",
+                failed ? "FAILED" : "INTERRUPTED", failed ? "failed" : "was interrupted");
+        fprintf(out, "%-22s %s (%s)\n", "error", s.error[0] ? s.error : "-",
+                s.error_code[0] ? s.error_code : "-");
+        if (s.error_stage_index < 0)
+            fprintf(out, "%-22s - (before the first stage)\n", "error_stage");
+        else
+            fprintf(out, "%-22s %s (index %d)\n", "error_stage", s.error_stage,
+                    s.error_stage_index);
+        fprintf(out, "%-22s %ld (the last step completed)\n", "error_step", s.error_step);
+        line(out, "error_time", s.error_time, "s");
+    }
+    fprintf(out, "%-22s %s\n", "status", s.status);
     fprintf(out, "%-22s %s\n", "engine_version", s.engine_version[0] ? s.engine_version : "-");
     if (s.grains >= 0)
         fprintf(out, "%-22s %ld\n", "grains", s.grains);
@@ -36,7 +54,7 @@ int cli_print_result_summary(const char *path, FILE *out)
     line(out, "steady_over_beverloo", s.steady_over_beverloo, "");
     line(out, "onset_height", s.onset_height, "m");
     line(out, "discharge_time", s.discharge_time, "s");
-    return CLI_OK;
+    return failed || stopped ? CLI_FAILED : CLI_OK;
 }
 
 int cli_info(int argc, char **argv)

@@ -252,6 +252,20 @@ static void print_summary(RunCtx *c, const char *path, double wall, const GrSim 
     printf("\n");
 }
 
+/* A run that stopped keeps its file, marked failed or interrupted; only a
+ * file that cannot be written is removed (gr_result_finish_failed). */
+static void keep_failed(GrResultWriter *w, const GrRunError *e, const char *path)
+{
+    GrError ferr = {0};
+    const char *what = gr_run_outcome_name(e->outcome);
+    if (gr_result_finish_failed(w, e, &ferr) == GR_OK)
+        fprintf(stderr, "partial result (%s) kept in %s: `granary info %s` shows it\n", what, path,
+                path);
+    else
+        fprintf(stderr, "%s: the result file could not be written, removed: %s\n", path,
+                ferr.message);
+}
+
 /* The engine, which takes the grains: the scene's grain arrays are freed on
  * return (before the first neighbour build when starting fresh), so the
  * packing is never held twice. */
@@ -304,7 +318,8 @@ int cli_run(int argc, char **argv)
         return CLI_USAGE;
     }
     /* The writer first: it reads the listed grains (their mean size), which
-     * the engine then takes. It writes to a part file that an abort removes. */
+     * the engine then takes. It writes to a part file renamed at the end,
+     * complete, failed or interrupted. */
     GrResultWriter *w = gr_result_create(a.output, &scene, general, &err);
     if (!w) {
         fprintf(stderr, "%s: %s\n", a.output, err.message);
@@ -316,7 +331,9 @@ int cli_run(int argc, char **argv)
     if (!sim) {
         fprintf(stderr, "%s: %s%s%s\n", a.packing ? a.packing : a.scene_file, err.path,
                 err.path[0] ? ": " : "", err.message);
-        gr_result_abort(w);
+        /* The file has the scene and parameters: kept, marked failed. */
+        GrRunError fe = gr_run_error_of(NULL, err.code, &err);
+        keep_failed(w, &fe, a.output);
         free(general);
         gr_scene_free(&scene);
         return err.code == GR_ERR_INVALID || err.code == GR_ERR_MISMATCH ? CLI_USAGE : CLI_FAILED;
@@ -345,7 +362,10 @@ int cli_run(int argc, char **argv)
                           scene.stages[c.save_stage].name);
     if (st != GR_OK) {
         print_run_error(sim, &err);
-        gr_result_abort(w);
+        GrRunError fe = gr_run_error_of(sim, st, &err);
+        if (interrupted)
+            fe.outcome = GR_RUN_INTERRUPTED;
+        keep_failed(w, &fe, a.output);
         rc = CLI_FAILED;
     } else if (gr_result_finish(w, &err) != GR_OK) {
         fprintf(stderr, "%s: %s\n", a.output, err.message);

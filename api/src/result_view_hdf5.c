@@ -472,3 +472,37 @@ GrStatus rv_read_snapshot(hid_t file, const char *name, long s, const RvFields *
     H5E_END_TRY;
     return st;
 }
+
+json_t *rv_outcome(hid_t file, int has_derived)
+{
+    char status[32], error[768] = "", code[32] = "", stage[64] = "";
+    if (!rv_attr_string(file, "/", "status", status, sizeof status))
+        snprintf(status, sizeof status, "%s", has_derived ? "complete" : "running");
+    int stopped = strcmp(status, "failed") == 0 || strcmp(status, "interrupted") == 0;
+    double index = NAN, step = NAN, time = NAN;
+    if (stopped) {
+        rv_attr_string(file, "/", "error", error, sizeof error);
+        rv_attr_string(file, "/", "error_code", code, sizeof code);
+        rv_attr_string(file, "/", "error_stage", stage, sizeof stage);
+        rv_attr_double(file, "/", "error_stage_index", &index);
+        rv_attr_double(file, "/", "error_step", &step);
+        rv_attr_double(file, "/", "error_time", &time);
+    }
+    int ok = 1;
+    json_t *o = json_object();
+    rv_set(o, "status", json_string(status), &ok);
+    rv_set(o, "partial", json_boolean(strcmp(status, "complete") != 0), &ok);
+    rv_set(o, "error", stopped ? json_string(error) : json_null(), &ok);
+    rv_set(o, "code", stopped ? json_string(code) : json_null(), &ok);
+    rv_set(o, "stage", stopped && index >= 0 ? json_string(stage) : json_null(), &ok);
+    rv_set(o, "stage_index",
+           stopped && isfinite(index) ? json_integer((json_int_t)index) : json_null(), &ok);
+    rv_set(o, "step", stopped && isfinite(step) ? json_integer((json_int_t)step) : json_null(),
+           &ok);
+    rv_set(o, "time", stopped ? rv_num(time) : json_null(), &ok);
+    if (!ok) {
+        json_decref(o);
+        return NULL;
+    }
+    return o;
+}

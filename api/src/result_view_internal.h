@@ -39,6 +39,13 @@ int rv_attr_double(hid_t file, const char *obj, const char *name, double *out);
 /* String attribute (fixed or variable length): 1 when read, 0 otherwise. */
 int rv_attr_string(hid_t file, const char *obj, const char *name, char *buf, size_t len);
 
+/* How the run ended, from the root attributes (api/RESULTS.md): {status
+ * ("running"|"complete"|"failed"|"interrupted"; a file older than the root
+ * @status: "complete" with /derived, else "running"), partial (true unless
+ * complete), error, code, stage, stage_index, step, time (null unless failed or
+ * interrupted)}. */
+json_t *rv_outcome(hid_t file, int has_derived);
+
 /* The binned (r, z) fields' grid and per-snapshot index. */
 typedef struct RvFields {
     long nsnap; /* snapshots fully present in every dataset read */

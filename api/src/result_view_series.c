@@ -381,6 +381,7 @@ json_t *gr_view_summary(GrResultView *v, GrError *err)
     rv_set(fields, "bin_size", fl.nsnap || fl.nr ? rv_num(fl.bin_size) : json_null(), &ok);
     rv_set(fields, "z0", fl.nsnap || fl.nr ? rv_num(fl.z0) : json_null(), &ok);
     rv_set(doc, "finished", json_boolean(gr_view_finished(v)), &ok);
+    rv_set(doc, "outcome", rv_outcome(v->file, v->has_derived), &ok);
     rv_set(doc, "packing", pk, &ok);
     rv_set(doc, "geometry", geo, &ok);
     rv_set(doc, "derived", der, &ok);

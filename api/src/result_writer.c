@@ -1,7 +1,8 @@
 /* The result writer's lifecycle (result_file.h): creating the file with its
  * H5MD header, /parameters and the silo geometry, the stage table and the
- * packing, the observer callbacks, resume, flush, finish, close and abort. The work is
- * done on "<path>.part", renamed to <path> only by a successful finish. */
+ * packing, the observer callbacks, resume, flush, finish (complete, failed or
+ * interrupted: the outcome in the root attributes), close and abort. The work
+ * is done on "<path>.part", renamed to <path> by a finish. */
 #include "result_internal.h"
 
 #include <fcntl.h>
@@ -159,6 +160,75 @@ static GrStatus write_stage_table(hid_t file, GrError *err)
     return st;
 }
 
+const char *gr_run_outcome_name(GrRunOutcome o)
+{
+    switch (o) {
+    case GR_RUN_COMPLETE:
+        return "complete";
+    case GR_RUN_FAILED:
+        return "failed";
+    case GR_RUN_INTERRUPTED:
+        return "interrupted";
+    }
+    return "failed";
+}
+
+GrRunError gr_run_error_of(const GrSim *sim, GrStatus code, const GrError *err)
+{
+    GrRunError e = {0};
+    e.outcome = code == GR_ERR_INTERRUPTED ? GR_RUN_INTERRUPTED : GR_RUN_FAILED;
+    e.code = code;
+    e.message = err && err->message[0] ? err->message : gr_status_name(code);
+    e.stage_index = -1;
+    if (sim) {
+        const GrScene *s = gr_sim_scene(sim);
+        int k = gr_sim_stage(sim);
+        if (k >= 0 && k < s->nstages) {
+            e.stage_index = k;
+            snprintf(e.stage, sizeof e.stage, "%s", s->stages[k].name);
+        } else if (k >= s->nstages) { /* after the last stage ended */
+            e.stage_index = s->nstages;
+            snprintf(e.stage, sizeof e.stage, "end");
+        }
+        e.step = gr_sim_step_count(sim);
+        e.time = gr_sim_time(sim);
+    }
+    return e;
+}
+
+/* The root attributes saying how the run ended: @status alone ("running" while
+ * it goes, "complete"), or with @error, @error_code, @error_stage,
+ * @error_stage_index, @error_step and @error_time for a failed or interrupted
+ * run. e NULL: running; e->outcome GR_RUN_COMPLETE: complete. */
+static GrStatus write_outcome(hid_t file, const GrRunError *e, GrError *err)
+{
+    static const char *const keys[] = {
+        "error", "error_code", "error_stage", "error_stage_index", "error_step", "error_time"};
+    hid_t root = H5Gopen2(file, "/", H5P_DEFAULT);
+    if (root < 0)
+        return gr_error_set(err, GR_ERR_IO, NULL, "HDF5: cannot open the root group");
+    const char *status = e ? gr_run_outcome_name(e->outcome) : "running";
+    GrStatus st = h5u_attr_str(root, "status", status, err);
+    int failed = e && e->outcome != GR_RUN_COMPLETE;
+    for (int i = 0; i < 6 && st == GR_OK && !failed; i++)
+        if (H5Aexists(root, keys[i]) > 0 && H5Adelete(root, keys[i]) < 0)
+            st = gr_error_set(err, GR_ERR_IO, NULL, "HDF5: cannot drop '@%s'", keys[i]);
+    if (st == GR_OK && failed)
+        st = h5u_attr_str(root, "error", e->message ? e->message : "", err);
+    if (st == GR_OK && failed)
+        st = h5u_attr_str(root, "error_code", gr_status_name(e->code), err);
+    if (st == GR_OK && failed)
+        st = h5u_attr_str(root, "error_stage", e->stage, err);
+    if (st == GR_OK && failed)
+        st = h5u_attr_i64(root, "error_stage_index", e->stage_index, err);
+    if (st == GR_OK && failed)
+        st = h5u_attr_i64(root, "error_step", e->step, err);
+    if (st == GR_OK && failed)
+        st = h5u_attr_double(root, "error_time", e->time, err);
+    H5Gclose(root);
+    return st;
+}
+
 static void writer_free(GrResultWriter *w)
 {
     free(w->p_id);
@@ -208,6 +278,8 @@ GrResultWriter *gr_result_create(const char *path, const GrScene *scene, const c
         st = write_geometry(w->file, scene, err);
     if (st == GR_OK)
         st = write_stage_table(w->file, err);
+    if (st == GR_OK)
+        st = write_outcome(w->file, NULL, err);
     if (st == GR_OK)
         st = gr_result_series_create(w, err);
     if (st == GR_OK) {
@@ -316,6 +388,8 @@ GrResultWriter *gr_result_resume(const char *path, long step, GrError *err)
     if (st == GR_OK && h5u_exists(w->file, "/derived") &&
         H5Ldelete(w->file, "/derived", H5P_DEFAULT) < 0)
         st = gr_error_set(err, GR_ERR_IO, NULL, "HDF5: cannot drop '/derived'");
+    if (st == GR_OK)
+        st = write_outcome(w->file, NULL, err); /* a finish that died half-way */
     if (st == GR_OK && H5Fflush(w->file, H5F_SCOPE_GLOBAL) < 0)
         st = gr_error_set(err, GR_ERR_IO, NULL, "cannot flush '%s'", w->part);
     /* The particle frames keep the file's N rows, one per grain id: from the
@@ -512,18 +586,30 @@ GrStatus gr_result_flush(GrResultWriter *w, GrError *err)
     return st;
 }
 
-GrStatus gr_result_finish(GrResultWriter *w, GrError *err)
+/* The end of every run's file: what was measured flushed, /derived, the
+ * outcome, then durable before it gets its final name (a result never appears
+ * half-written). On failure the .part goes: it could not be written. */
+static GrStatus finish(GrResultWriter *w, const GrRunError *e, GrError *err)
 {
     GrStatus st = gr_result_flush(w, err);
     gr_result_series_close(w);
     if (st == GR_OK)
         st = gr_result_derived_write(w, err);
+    if (st == GR_OK && e->outcome != GR_RUN_COMPLETE) {
+        /* derived from the samples that exist, and saying so */
+        hid_t d = H5Gopen2(w->file, "/derived", H5P_DEFAULT);
+        st = d < 0 ? gr_error_set(err, GR_ERR_IO, NULL, "HDF5: cannot open '/derived'")
+                   : h5u_attr_str(d, "status", "partial", err);
+        if (d >= 0)
+            H5Gclose(d);
+    }
+    if (st == GR_OK)
+        st = write_outcome(w->file, e, err);
     if (st == GR_OK && H5Fflush(w->file, H5F_SCOPE_GLOBAL) < 0)
         st = gr_error_set(err, GR_ERR_IO, NULL, "cannot flush '%s'", w->part);
     if (H5Fclose(w->file) < 0 && st == GR_OK)
         st = gr_error_set(err, GR_ERR_IO, NULL, "cannot close '%s'", w->part);
     w->file = H5I_INVALID_HID;
-    /* Durable before it gets its final name: a result never appears half-written. */
     if (st == GR_OK) {
         int fd = open(w->part, O_RDONLY);
         if (fd < 0 || fsync(fd) != 0)
@@ -537,6 +623,21 @@ GrStatus gr_result_finish(GrResultWriter *w, GrError *err)
         unlink(w->part);
     writer_free(w);
     return st;
+}
+
+GrStatus gr_result_finish(GrResultWriter *w, GrError *err)
+{
+    GrRunError complete = {0};
+    complete.outcome = GR_RUN_COMPLETE;
+    return finish(w, &complete, err);
+}
+
+GrStatus gr_result_finish_failed(GrResultWriter *w, const GrRunError *e, GrError *err)
+{
+    GrRunError f = *e;
+    if (f.outcome == GR_RUN_COMPLETE)
+        f.outcome = GR_RUN_FAILED;
+    return finish(w, &f, err);
 }
 
 GrStatus gr_result_close(GrResultWriter *w, GrError *err)

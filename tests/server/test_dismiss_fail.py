@@ -1,6 +1,6 @@
 """Dismissing a queued and a running job; a scene the engine rejects at run
 time (a huge dt with the check off blows up) ends failed with the engine's
-message while the daemon keeps serving."""
+message, its partial result kept, while the daemon keeps serving."""
 import os
 import time
 
@@ -47,8 +47,9 @@ try:
     grd.check("UNSTABLE" in fail["message"].upper() or "unstable" in fail["message"],
               "message names the engine status")
     res = d.get(f"/jobs/{fail['jobID']}/results")
-    grd.check(res.status == 404 and res.json()["type"].endswith("result-not-ready"),
-              "failed job: results 404 result-not-ready")
+    grd.check(res.status == 200 and res.json()["summary"]["outcome"]["status"] == "failed",
+              "failed job: its partial results are served, their outcome failed "
+              "(test_failed_run.py checks them in detail)")
 
     ok = d.submit(scenes.lattice_silo(discharge_time=0.1))
     grd.check(ok.status == 201, "daemon still accepts jobs after a failure")

@@ -74,15 +74,18 @@ GrStatus gr_view_query_set(GrViewQuery *q, const char *key, const char *value, G
  * GR_ERR_IO when neither can be opened. */
 GrResultView *gr_view_open(const char *path, GrError *err);
 void gr_view_close(GrResultView *v);
-/* 1 when the file opened is a finished result (not a .part and has /derived). */
+/* 1 when the file opened is a finished file (not a .part and has /derived):
+ * complete, or finished as failed or interrupted (the summary's outcome). */
 int gr_view_finished(const GrResultView *v);
 
 /* Each returns a new reference (json_decref it) or NULL with err set:
  * GR_ERR_INVALID for a bad parameter (path "/query/<key>"), GR_ERR_IO for a
  * file that cannot be read, GR_ERR_NOMEM. Non-finite numbers are null.
  *
- * summary: {finished, packing{grains, fill_height, bulk_density, solid_fraction,
- *   beverloo_rate, piston_mass}, geometry{silo_radius, orifice_radius, base_z,
+ * summary: {finished, outcome{status ("running"|"complete"|"failed"|
+ *   "interrupted"), partial, error, code, stage, stage_index, step, time (the
+ *   error's, null unless failed or interrupted)}, packing{grains, fill_height, bulk_density,
+ * solid_fraction, beverloo_rate, piston_mass}, geometry{silo_radius, orifice_radius, base_z,
  *   grain_diameter}, derived{steady_rate, steady_over_beverloo, onset_height,
  *   discharge_time, status ("running" until /derived exists), source ("derived"|
  *   "live")}, fields{snapshots, nr, nz, bin_size, z0}, series_samples}
