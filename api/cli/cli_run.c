@@ -40,8 +40,7 @@ static volatile sig_atomic_t interrupted = 0;
 
 static void on_signal(int sig)
 {
-    (void)sig;
-    interrupted = 1;
+    interrupted = sig;
 }
 
 static double now_s(void)
@@ -361,10 +360,11 @@ int cli_run(int argc, char **argv)
         st = gr_error_set(&err, GR_ERR_STAGE, NULL, "stage '%s' never ended: no packing saved",
                           scene.stages[c.save_stage].name);
     if (st != GR_OK) {
+        if (interrupted && st == GR_ERR_INTERRUPTED)
+            gr_error_set(&err, st, NULL, "interrupted by %s",
+                         interrupted == SIGINT ? "SIGINT" : "SIGTERM");
         print_run_error(sim, &err);
         GrRunError fe = gr_run_error_of(sim, st, &err);
-        if (interrupted)
-            fe.outcome = GR_RUN_INTERRUPTED;
         keep_failed(w, &fe, a.output);
         rc = CLI_FAILED;
     } else if (gr_result_finish(w, &err) != GR_OK) {

@@ -126,8 +126,11 @@ try:
             code = f.attrs["error_code"].decode()
             n = f["/observables/grains/time"].shape[0]
             stage = f.attrs["error_stage"].decode()
+            msg = f.attrs["error"].decode()
         grd.check(st == "interrupted" and code == "interrupted" and stage == "settle" and n > 10,
                   f"SIGINT: marked {st} ({code}) in stage {stage!r} with {n} series records")
+        grd.check(msg == "interrupted by SIGINT" and "interrupted by SIGINT" in se,
+                  f"SIGINT: the error says so ({msg!r})")
         info = subprocess.run([CLI, "info", lout], capture_output=True, text=True, timeout=60)
         grd.check(info.returncode == 1 and info.stdout.startswith("INTERRUPTED:"),
                   f"info of an interrupted file: INTERRUPTED banner, exit {info.returncode}")
