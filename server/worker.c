@@ -466,6 +466,20 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
     int resumed = 0;
     r->sim = make_sim(r, &scene, &opt, &resumed, &err);
     if (!r->sim) {
+        if (!is_parent) {
+            /* The file has the scene and parameters: kept, marked failed. */
+            GrError ferr;
+            gr_error_clear(&ferr);
+            GrRunError fe = gr_run_error_of(NULL, err.code, &err);
+            pthread_mutex_lock(&slot->io);
+            unlink(r->part);
+            GrResultWriter *w = gr_result_create(r->result, &scene, job->scene, &ferr);
+            if (w && gr_result_finish_failed(w, &fe, &ferr) != GR_OK) {
+                fprintf(stderr, "granaryd: job %s: the failed run's result file: %s\n", job->id,
+                        ferr.message);
+            }
+            pthread_mutex_unlock(&slot->io);
+        }
         gr_scene_free(&scene);
         set_final(r, "failed", "the simulation could not be set up", err.message);
         return;
