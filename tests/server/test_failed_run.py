@@ -114,7 +114,10 @@ try:
     lout = os.path.join(tmp, "long.h5")
     proc = subprocess.Popen([CLI, "run", ls, "-o", lout, "--threads", "1", "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(1.5)
+    t0 = time.time()
+    while not os.path.exists(lout + ".part") and time.time() - t0 < 30:
+        time.sleep(0.05)
+    time.sleep(1.0)  # some records (a few under the sanitizers, a hundred in a release build)
     proc.send_signal(signal.SIGINT)
     so, se = proc.communicate(timeout=60)
     grd.check(proc.returncode == 1, f"SIGINT: granary run exits 1 (got {proc.returncode})")
@@ -127,7 +130,7 @@ try:
             n = f["/observables/grains/time"].shape[0]
             stage = f.attrs["error_stage"].decode()
             msg = f.attrs["error"].decode()
-        grd.check(st == "interrupted" and code == "interrupted" and stage == "settle" and n > 10,
+        grd.check(st == "interrupted" and code == "interrupted" and stage == "settle" and n >= 2,
                   f"SIGINT: marked {st} ({code}) in stage {stage!r} with {n} series records")
         grd.check(msg == "interrupted by SIGINT" and "interrupted by SIGINT" in se,
                   f"SIGINT: the error says so ({msg!r})")
