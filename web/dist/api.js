@@ -44,10 +44,23 @@ async function problemOf(res) {
   return { status: res.status, title: res.statusText, detail: text.slice(0, 300) };
 }
 
+// The daemon did not answer at all (stopped, restarting, network down): an
+// ApiError of status 0 with a message a person can act on, instead of the
+// browser's bare "Failed to fetch".
+export const UNREACHABLE = 'The daemon is not answering (stopped or restarting?); retrying…';
+async function send(path, opts) {
+  try {
+    return await fetch(path, opts);
+  } catch (e) {
+    if (e && e.name === 'AbortError') throw e;
+    throw new ApiError(0, { title: 'daemon unreachable', detail: UNREACHABLE, unreachable: true });
+  }
+}
+
 export async function request(method, path, body) {
   const opts = { method, headers: headers(body ? { 'Content-Type': 'application/json' } : {}) };
   if (body !== undefined) opts.body = JSON.stringify(body);
-  const res = await fetch(path, opts);
+  const res = await send(path, opts);
   if (!res.ok) throw new ApiError(res.status, await problemOf(res));
   if (res.status === 204) return null;
   return res.json();
@@ -62,7 +75,7 @@ const etags = new Map();
 export async function poll(path) {
   const cached = etags.get(path);
   const h = headers(cached ? { 'If-None-Match': cached.etag } : {});
-  const res = await fetch(path, { headers: h, cache: 'no-store' });
+  const res = await send(path, { headers: h, cache: 'no-store' });
   if (res.status === 304 && cached) return { changed: false, doc: cached.doc };
   if (!res.ok) throw new ApiError(res.status, await problemOf(res));
   const doc = await res.json();
@@ -83,6 +96,27 @@ export function resultPath(jobId, name, params = {}) {
 
 export function result(jobId, name, params) {
   return get(resultPath(jobId, name, params));
+}
+
+// A result view through poll(): {changed, doc}, 304 while the file is unchanged
+// (when the daemon sends an ETag for views; otherwise always changed).
+export function pollResult(jobId, name, params) {
+  return poll(resultPath(jobId, name, params));
+}
+
+// The file's bytes with the token (a plain link cannot send it, and the
+// daemon's Content-Disposition names every file result.h5): saved under `filename`.
+export async function downloadBlob(path, filename) {
+  const res = await send(path, { headers: headers({ Accept: '*/*' }) });
+  if (!res.ok) throw new ApiError(res.status, await problemOf(res));
+  const url = URL.createObjectURL(await res.blob());
+  const a = document.createElement('a');
+  a.href = url;
+  a.download = filename;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 10000);
 }
 
 // Walks /jobs paging links up to `max` jobs.

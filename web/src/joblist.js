@@ -1,79 +1,123 @@
-// The job list: live status, stage, progress and ETA of every job, refreshed
-// every two seconds; dismiss; pick jobs to compare.
+// The job list: status, stage, progress and ETA of every job, refreshed every
+// two seconds in place: a row is rewritten only when its job changed (its
+// statusInfo differs), so focus, ticks and scroll stay. Dismissed jobs are
+// hidden unless asked for; pick jobs to compare or to draw the paper's figures.
 import { listJobs, del } from './api.js';
-import { el, clear, when, num } from './util.js';
-import { badge, progressBar, stageText, etaText, explain } from './jobs-common.js';
+import { el, when, num } from './util.js';
+import { badge, progressBar, stageText, etaText, explain, isRunning, isSweepParent } from './jobs-common.js';
+import { sceneNameOf } from './scenes.js';
+import { figureHref } from './figures.js';
 
 const REFRESH_MS = 2000;
+const SHOW_KEY = 'granary.showDismissed';
 
 export function mount(view, params) {
   const selected = new Set();
-  const status = el('select', { 'aria-label': 'status filter', onchange: refresh },
+  const status = el('select', { 'aria-label': 'status filter', id: 'job-filter', onchange: () => refresh() },
     ...['', 'running', 'accepted', 'successful', 'failed', 'dismissed']
       .map((s) => el('option', { value: s, selected: s === (params.get('status') || '') }, s || 'all')));
-  const compareBtn = el('button', { type: 'button', disabled: true, onclick: () => {
+  const showDismissed = el('input', { type: 'checkbox', id: 'show-dismissed',
+    checked: localStorage.getItem(SHOW_KEY) === '1',
+    onchange: () => { localStorage.setItem(SHOW_KEY, showDismissed.checked ? '1' : '0'); refresh(); } });
+  const compareBtn = el('button', { type: 'button', id: 'compare-selected', disabled: true, onclick: () => {
     location.hash = `#/compare?jobs=${[...selected].join(',')}`;
   } }, 'Compare selected');
-  const info = el('span', { class: 'muted' });
+  const figBtn = el('button', { type: 'button', id: 'figures-selected', disabled: true, onclick: () => {
+    location.hash = figureHref('1a', [...selected]);
+  } }, 'Paper figures');
+  const info = el('span', { class: 'muted', id: 'jobs-info', role: 'status' });
   const body = el('tbody');
   const table = el('table', { id: 'job-table' },
     el('thead', {}, el('tr', {},
-      el('th', {}, ''), el('th', {}, 'Job'), el('th', {}, 'Status'), el('th', {}, 'Stage'),
-      el('th', {}, 'Progress'), el('th', {}, 'ETA'), el('th', { class: 'hide-narrow' }, 'Grains in silo'),
-      el('th', { class: 'hide-narrow' }, 'Created'), el('th', {}, ''))),
+      el('th', {}, el('span', { class: 'skip' }, 'select')), el('th', {}, 'Run'), el('th', {}, 'Status'),
+      el('th', {}, 'Progress · ETA'), el('th', { class: 'hide-narrow' }, 'Grains in silo'),
+      el('th', { class: 'hide-narrow' }, 'Created'), el('th', {}, el('span', { class: 'skip' }, 'actions')))),
     body);
+  const empty = el('tr', {}, el('td', { colspan: 7, class: 'muted' }, 'No jobs yet.'));
   view.append(
     el('h2', {}, 'Jobs'),
-    el('div', { class: 'controls' }, el('label', {}, 'Status', status), compareBtn,
-      el('a', { href: '#/submit' }, 'Submit a run…'), info),
+    el('div', { class: 'controls' }, el('label', {}, 'Status', status),
+      el('label', { class: 'inline' }, el('span', {}, ''), el('span', {}, showDismissed, ' show dismissed')),
+      compareBtn, figBtn, el('a', { href: '#/submit' }, 'Submit a run…'), info),
     el('div', { class: 'panel table-wrap' }, table));
 
+  const rows = new Map(); // jobID -> {tr, sig, parts}
   let timer = null;
   let stopped = false;
   async function refresh() {
     clearTimeout(timer);
     try {
       const filter = status.value ? { status: status.value } : {};
-      const { jobs, numberMatched } = await listJobs(filter);
-      render(jobs);
-      info.textContent = `${numberMatched} job(s) · refreshed ${new Date().toLocaleTimeString()}`;
+      const { jobs } = await listJobs(filter);
+      const shown = status.value === 'dismissed' || showDismissed.checked ? jobs : jobs.filter((j) => j.status !== 'dismissed');
+      const hidden = jobs.length - shown.length;
+      render(shown);
+      info.textContent = `${shown.length} job(s)${hidden ? ` (${hidden} dismissed hidden)` : ''} · ${new Date().toLocaleTimeString()}`;
       info.classList.remove('error');
     } catch (e) {
       info.textContent = explain(e);
+      info.classList.add('error');
     }
     if (!stopped) timer = setTimeout(refresh, REFRESH_MS);
   }
+
+  function makeRow(job) {
+    const id = job.jobID;
+    const check = el('input', { type: 'checkbox', 'aria-label': `select ${id}`, onchange: () => {
+      if (check.checked) selected.add(id); else selected.delete(id);
+      compareBtn.disabled = selected.size === 0;
+      figBtn.disabled = selected.size === 0;
+    } });
+    const link = el('a', { href: `#/run/${encodeURIComponent(id)}`, class: 'job-name' });
+    const sub = el('div', { class: 'job-sub' });
+    const statusCell = el('td');
+    const progressCell = el('td', { class: 'progress-cell' });
+    const grainsCell = el('td', { class: 'hide-narrow' });
+    const createdCell = el('td', { class: 'hide-narrow' });
+    const dismiss = el('button', { type: 'button', class: 'small', 'aria-label': `dismiss ${id}`, title: 'Dismiss (stop and delete its files)',
+      onclick: async () => {
+        if (!confirm(`Dismiss job ${id}?`)) return;
+        try { await del(`/jobs/${encodeURIComponent(id)}`); } catch (e) { alert(explain(e)); }
+        refresh();
+      } }, 'Dismiss');
+    const tr = el('tr', { dataset: { job: id } },
+      el('td', {}, check), el('td', {}, link, sub), statusCell, progressCell, grainsCell, createdCell, el('td', {}, dismiss));
+    return { tr, sig: '', check, link, sub, statusCell, progressCell, grainsCell, createdCell, dismiss };
+  }
+
+  function update(r, job) {
+    const g = job.granary || {};
+    const name = sceneNameOf(job);
+    const w = Number.isFinite(g.overweight) ? (g.overweight > 0 ? `W = ${num(g.overweight, 3)} W_D` : 'free') : '';
+    r.tr.dataset.status = job.status;
+    r.link.textContent = [name || (isSweepParent(job) ? 'sweep' : g.parent ? '' : job.processID), w].filter(Boolean).join(' · ') || job.jobID.slice(0, 8);
+    const kind = g.parent ? `child of ${g.parent.slice(0, 8)}` : isSweepParent(job)
+      ? `sweep of ${(g.children || []).length} run(s)` : job.processID;
+    r.sub.textContent = `${job.jobID.slice(0, 8)} · ${kind}`;
+    r.statusCell.replaceChildren(badge(job.status), el('div', { class: 'job-sub' }, stageText(job)),
+      g.error ? el('div', { class: 'job-sub error', title: g.error }, g.error.length > 90 ? `${g.error.slice(0, 90)}…` : g.error) : '');
+    r.progressCell.replaceChildren(progressBar(job), el('div', { class: 'eta' }, isRunning(job) ? `ETA ${etaText(job)}` : ''));
+    r.grainsCell.textContent = job.status !== 'accepted' && Number.isFinite(g.grains_in_silo) && g.grains > 0 ? String(g.grains_in_silo) : '–';
+    r.createdCell.textContent = when(job.created);
+    r.dismiss.hidden = !isRunning(job);
+  }
+
   function render(jobs) {
-    clear(body);
-    if (!jobs.length) {
-      body.append(el('tr', {}, el('td', { colspan: 9, class: 'muted' }, 'No jobs yet.')));
-    }
-    for (const job of jobs) {
-      const g = job.granary || {};
-      const check = el('input', { type: 'checkbox', 'aria-label': `select ${job.jobID}`,
-        checked: selected.has(job.jobID), onchange: () => {
-          if (check.checked) selected.add(job.jobID); else selected.delete(job.jobID);
-          compareBtn.disabled = selected.size === 0;
-        } });
-      const canDismiss = job.status === 'running' || job.status === 'accepted';
-      const kind = g.parent ? `child of ${g.parent.slice(0, 8)}` : job.processID;
-      const w = Number.isFinite(g.overweight) ? ` · W = ${num(g.overweight, 3)} W_D` : '';
-      body.append(el('tr', { dataset: { job: job.jobID, status: job.status } },
-        el('td', {}, check),
-        el('td', {}, el('a', { href: `#/run/${encodeURIComponent(job.jobID)}` }, job.jobID.slice(0, 12)),
-          el('div', { class: 'muted' }, `${kind || ''}${w}`)),
-        el('td', {}, badge(job.status), g.error ? el('div', { class: 'muted' }, g.error) : null),
-        el('td', {}, stageText(job)),
-        el('td', {}, progressBar(job)),
-        el('td', {}, etaText(job)),
-        el('td', { class: 'hide-narrow' }, Number.isFinite(g.grains_in_silo) ? String(g.grains_in_silo) : '–'),
-        el('td', { class: 'hide-narrow' }, when(job.created)),
-        el('td', {}, canDismiss ? el('button', { type: 'button', class: 'small', onclick: async () => {
-          if (!confirm(`Dismiss job ${job.jobID}?`)) return;
-          try { await del(`/jobs/${encodeURIComponent(job.jobID)}`); } catch (e) { alert(explain(e)); }
-          refresh();
-        } }, 'Dismiss') : null)));
-    }
+    if (!jobs.length) { body.replaceChildren(empty); rows.clear(); return; }
+    if (empty.parentNode) empty.remove();
+    const keep = new Set(jobs.map((j) => j.jobID));
+    for (const [id, r] of rows) if (!keep.has(id)) { r.tr.remove(); rows.delete(id); selected.delete(id); }
+    jobs.forEach((job, i) => {
+      let r = rows.get(job.jobID);
+      if (!r) { r = makeRow(job); rows.set(job.jobID, r); }
+      // the whole statusInfo: anything the daemon changed (its `updated` time,
+      // the live numbers) rewrites the row's text, nothing else does
+      const sig = JSON.stringify(job);
+      if (sig !== r.sig) { update(r, job); r.sig = sig; }
+      if (body.children[i] !== r.tr) body.insertBefore(r.tr, body.children[i] || null);
+    });
+    compareBtn.disabled = selected.size === 0;
+    figBtn.disabled = selected.size === 0;
   }
   refresh();
   return () => { stopped = true; clearTimeout(timer); };

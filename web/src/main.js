@@ -1,4 +1,5 @@
-// Dashboard entry: hash routes (#/jobs, #/submit, #/run/<id>, #/compare?jobs=a,b),
+// Dashboard entry: hash routes (#/jobs, #/submit, #/run/<id>, #/compare?jobs=a,b,
+// #/figures/<1a|1b|2|3|4|5>?jobs=a,b),
 // the token dialog and the banner. Each page module exports
 // mount(view, params) -> unmount function, so its timers stop on navigation.
 import { getToken, setToken } from './api.js';
@@ -6,6 +7,7 @@ import * as jobList from './joblist.js';
 import * as submit from './submit.js';
 import * as runPage from './runpage.js';
 import * as compare from './compare.js';
+import * as figures from './figures.js';
 
 const view = document.getElementById('view');
 let unmount = null;
@@ -40,7 +42,10 @@ async function route() {
   let args = params;
   if (page === 'submit') mod = submit;
   else if (page === 'compare') mod = compare;
-  else if (page === 'run' && parts[1]) {
+  else if (page === 'figures') {
+    mod = figures;
+    args = { fig: parts[1] || '1a', params };
+  } else if (page === 'run' && parts[1]) {
     mod = runPage;
     args = { id: parts[1], params };
   }

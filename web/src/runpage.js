@@ -1,21 +1,25 @@
-// The run page of one job: live status, the summary, Q/Q_B against h and the
-// bottom pressure against t (paper Fig. 1), the (r, z) heat maps of a block of
-// grains remaining with the z_view lines (Fig. 2) and the profiles v_z(r),
-// v*_z(r) and v_r(r) at the four z_view for several blocks (Figs. 3-5).
-// While the job runs everything refreshes from what the daemon has written.
-import { poll, result, del, resultPath, getToken } from './api.js';
-import { el, clear, num, when, duration } from './util.js';
-import { chartPanel, lineOption, heatmapOption, fieldRange } from './charts.js';
-import { badge, progressBar, stageText, etaText, explain, isRunning, overweightOf } from './jobs-common.js';
-import { FIELD_NAMES, defaultBlockSize, zViews, gridZ0, gridTop, series, notReady, pairs, seriesCsv } from './views.js';
+// The run page of one job: live status (a banner when it failed or was
+// dismissed), its scene with "edit and resubmit", the summary, Q/Q_B against
+// h/Ds and the bottom pressure against t (paper Fig. 1), the (r, z) maps of a
+// block of grains remaining in true aspect (Fig. 2) and the profiles at the
+// four z_view for several blocks (Figs. 3-5); links to the figure pages.
+// While the job runs everything refreshes in place from what the daemon has
+// written, and only when the daemon says the job changed (its ETag).
+import { poll, result, del, resultPath, downloadBlob } from './api.js';
+import { el, clear, num, when, duration, safeName } from './util.js';
+import { chartPanel, lineOption, fieldMapsOption, fieldRange } from './charts.js';
+import { badge, progressBar, stageText, etaText, speedText, explain, isRunning, isSweepParent, overweightOf, jobLabel, wText } from './jobs-common.js';
+import { FIELD_NAMES, defaultBlockSize, zViews, gridZ0, gridTop, series, notReady, gapPairs, seriesCsv, summaryOf } from './views.js';
+import { inputsOf, sceneNameOf, stash } from './scenes.js';
+import { figureHref, FIGURES } from './figures.js';
 
 const STATUS_MS = 2000;
 const RESULTS_MS = 5000;
 
 const PROFILE_KINDS = [
-  ['vz', 'v_z(r)', 'v_z (m/s)', false],
-  ['vzs', 'v*_z(r) = v_z(r)/v_z(0,0)', 'v*_z', true],
-  ['vr', 'v_r(r)', 'v_r (m/s)', false],
+  ['vz', 'v_z(r)', 'v_z (m/s)', false, 'vz', 1],
+  ['vzs', 'v*_z(r) = v_z(r)/v_z(0,0)', 'v*_z', true, 'vz', 1],
+  ['vr', '−v_r(r), inward radial speed', '−v_r (m/s)', false, 'vr', -1],
 ];
 
 export function mount(view, { id }) {
@@ -29,23 +33,56 @@ export function mount(view, { id }) {
   const timers = [];
   const jobPath = `/jobs/${encodeURIComponent(id)}`;
 
-  const statusBox = el('div', { class: 'panel', id: 'run-status' });
+  const banner = el('div', { id: 'run-banner', role: 'alert', hidden: true });
+  // Status: the header (badge, links, buttons) is built once, so focus stays.
+  const statusBadge = el('span', {});
+  const fileLink = el('a', { href: resultPath(id, 'file'), id: 'download-h5', hidden: true, onclick: downloadFile }, 'Download HDF5');
+  const dismissBtn = el('button', { type: 'button', class: 'danger', hidden: true, onclick: async () => {
+    if (!confirm('Dismiss this job? Its files are deleted.')) return;
+    try { await del(jobPath); } catch (e) { alert(explain(e)); }
+    pollStatus();
+  } }, 'Dismiss');
+  const figLinks = el('span', { class: 'fig-links' }, 'Figures: ',
+    ...FIGURES.map(([f, s]) => [el('a', { href: figureHref(f, [id]) }, s.replace('Fig. ', '')), ' ']));
+  const progressBox = el('div', { class: 'controls' });
+  const kvBox = el('div');
+  const statusBox = el('div', { class: 'panel', id: 'run-status' },
+    el('header', {}, el('h3', {}, 'Status'), statusBadge, el('span', { class: 'spacer' }),
+      fileLink, el('a', { href: `#/compare?jobs=${encodeURIComponent(id)}` }, 'Compare…'), figLinks, dismissBtn),
+    progressBox, kvBox);
   const childrenBox = el('div', { class: 'panel', id: 'run-children', hidden: true });
+  const scenePre = el('pre', { class: 'json', id: 'scene-json-view' }, 'loading…');
+  const sceneNote = el('p', { class: 'note' });
+  const resubmit = el('button', { type: 'button', id: 'resubmit', disabled: true }, 'Edit and resubmit');
+  const sceneBox = el('details', { class: 'panel scene', id: 'run-scene' },
+    el('summary', {}, 'Scene'), sceneNote, el('div', { class: 'controls' }, resubmit), scenePre);
   const summaryBox = el('div', { class: 'panel', id: 'run-summary' }, el('p', { class: 'muted' }, 'Waiting for results…'));
 
-  const flow = chartPanel('flow', 'Flow rate Q/Q_B against column height h', {
-    csv: () => seriesCsv(flow.chart && flow.chart.getOption(), 'h (m)', 'Q/Q_B'),
+  const runMeta = (title, extra = {}) => () => {
+    const name = sceneNameOf(job) || (job && job.processID) || 'run';
+    const w = job && job.granary && Number.isFinite(job.granary.overweight) ? job.granary.overweight : overweightOf(summary);
+    const wS = w > 0 ? `W${num(w, 3)}` : w === 0 ? 'free' : '';
+    return { title: typeof title === 'function' ? title() : title, lines: [`run: ${job ? jobLabel(job, summary) : id} (${id})`, ...(extra.lines ? extra.lines() : [])],
+      stem: [name, wS, id.slice(0, 8), extra.stem ? extra.stem() : ''].filter(Boolean).join('_') };
+  };
+  const flow = chartPanel('flow', 'Flow rate Q/Q_B against column height h/Ds', {
+    csv: () => seriesCsv(flow.chart && flow.chart.getOption(), 'h/Ds', 'Q/Q_B'),
+    meta: runMeta('Q/Q_B against h/Ds', { stem: () => 'flow' }),
     note: 'Fig. 1a: Q_B is Beverloo\'s rate of the packing; the discharge runs from right to left.' });
   const pressure = chartPanel('pressure', 'Bottom pressure against time', {
     csv: () => seriesCsv(pressure.chart && pressure.chart.getOption(), 't (s)', 'P (Pa)'),
-    note: 'Fig. 1b: vertical force of the grains on the base over its area.' });
+    meta: runMeta('Bottom pressure against time', { stem: () => 'pressure' }),
+    note: 'Fig. 1b: vertical force of the grains on the base over its area; dashed: the plug\'s removal.' });
   const grains = chartPanel('grains', 'Grains in the silo and discharged', {
-    csv: () => seriesCsv(grains.chart && grains.chart.getOption(), 't (s)', 'grains') });
+    csv: () => seriesCsv(grains.chart && grains.chart.getOption(), 't (s)', 'grains'),
+    meta: runMeta('Grains in the silo and discharged', { stem: () => 'grains' }) });
 
   // Heat map controls
   const fieldSel = el('select', { id: 'heatmap-field', onchange: () => { drawHeatmap(); drawStages(); } },
     ...FIELD_NAMES.map(([v, t]) => el('option', { value: v }, t)));
   const blockSel = el('select', { id: 'heatmap-block', onchange: () => drawHeatmap() });
+  const unitSel = el('select', { id: 'heatmap-units', onchange: () => { drawHeatmap(); drawStages(); } },
+    el('option', { value: 'paper' }, 'r/R, z/Ds'), el('option', { value: 'si' }, 'mm'));
   const sizeInput = el('input', { id: 'block-size', type: 'number', min: '1', step: '1', style: 'width:8em',
     onchange: () => {
       userSize = true;
@@ -53,25 +90,31 @@ export function mount(view, { id }) {
       refreshBlocks(true).catch((e) => heat.setStatus(explain(e), true));
     } });
   let heatDoc = null;
+  const fieldCsv = (doc) => doc && {
+    header: ['z (m)', 'r (m)', `${doc.name} (${doc.unit})`, 'count'],
+    rows: doc.z.flatMap((z, iz) => doc.r.map((r, ir) => [z, r, doc.count[iz][ir] > 0 ? doc.values[iz][ir] : null, doc.count[iz][ir]])),
+  };
   const heat = chartPanel('heatmap', 'Field of the half silo, averaged over a block', {
     height: 560,
-    csv: () => heatDoc && {
-      header: ['z (m)', 'r (m)', `${heatDoc.name} (${heatDoc.unit})`, 'count'],
-      rows: heatDoc.z.flatMap((z, iz) => heatDoc.r.map((r, ir) => [z, r, heatDoc.values[iz][ir], heatDoc.count[iz][ir]])),
-    },
-    note: 'Fig. 2: azimuthal average over the block\'s snapshots; red lines: the z_view planes.' });
+    csv: () => fieldCsv(heatDoc),
+    meta: runMeta('Field of the half silo', { lines: () => [`${fieldSel.value}, block #${blockSel.value} of ${blockSize} grains`],
+      stem: () => `${fieldSel.value}_block${blockSel.value}_size${blockSize}` }),
+    note: 'Fig. 2: azimuthal average over the block\'s snapshots, true aspect; red lines: the z_view planes; blank bins held no grain.' });
   heat.panel.querySelector('header').after(el('div', { class: 'controls' },
     el('label', {}, 'Field', fieldSel), el('label', {}, 'Block', blockSel),
-    el('label', {}, 'Block size (grains)', sizeInput)));
+    el('label', {}, 'Block size (grains)', sizeInput), el('label', {}, 'Axes', unitSel)));
 
   // The same field for the blocks ticked below, side by side on one colour
-  // scale: the discharge's stages as in the paper's Fig. 2.
-  const stagesGrid = el('div', { class: 'grid four', id: 'heatmap-stages' });
-  const stagesBox = el('section', { class: 'panel' },
-    el('header', {}, el('h3', {}, 'The field through the discharge')),
-    el('p', { class: 'note' }, 'The chosen field for each block ticked under the profiles, on one colour scale (Fig. 2 shows v_z at four column heights).'),
-    stagesGrid);
-  let stagePanels = [];
+  // scale (one chart, one colour bar): the discharge's stages as in Fig. 2.
+  let stageDocs = [];
+  const stages = chartPanel('stages', 'The field through the discharge', {
+    height: 480,
+    csv: () => ({ header: ['block', 'z (m)', 'r (m)', 'value', 'count'],
+      rows: stageDocs.flatMap(({ b, doc }) => fieldCsv(doc).rows.map((row) => [b.index, ...row])) }),
+    meta: runMeta('The field through the discharge', { lines: () => [`${fieldSel.value}, blocks ${[...chosenBlocks].join(', ')} of ${blockSize} grains`],
+      stem: () => `${fieldSel.value}_blocks${[...chosenBlocks].join('-')}` }),
+    note: 'The chosen field for each block ticked under the profiles, on one colour scale.' });
+  stages.panel.id = 'heatmap-stages';
 
   // Profile controls
   const kindSel = el('select', { id: 'profile-kind', onchange: () => drawProfiles() },
@@ -80,100 +123,150 @@ export function mount(view, { id }) {
   const profilesGrid = el('div', { class: 'grid four', id: 'profiles' });
   const profilesBox = el('section', { class: 'panel' },
     el('header', {}, el('h3', {}, 'Profiles at the z_view planes')),
-    el('p', { class: 'note' }, 'Figs. 3–5: horizontal slices of the block-averaged field at z_view = d/2, D/2, Ds/2 and Ds; one curve per block (its mean column height h).'),
+    el('p', { class: 'note' }, 'Figs. 3–5: horizontal slices of the block-averaged field at z_view = d/2, D/2, Ds/2 and Ds; one curve per block (its mean column height h). Gaps: bins without grains.'),
     el('div', { class: 'controls' }, el('label', {}, 'Quantity', kindSel),
       el('div', {}, el('div', { class: 'muted' }, 'Blocks'), blockChecks)),
     profilesGrid);
   let profilePanels = [];
-
-  view.append(el('h2', {}, `Run ${id}`), statusBox, childrenBox, summaryBox,
+  const resultsArea = el('div', { id: 'run-results' }, summaryBox,
     el('div', { class: 'grid' }, flow.panel, pressure.panel, grains.panel),
-    el('div', { class: 'grid wide' }, heat.panel), stagesBox, profilesBox);
+    el('div', { class: 'grid wide' }, heat.panel), stages.panel, profilesBox);
+
+  const title = el('h2', {}, `Run ${id}`);
+  view.append(title, banner, statusBox, childrenBox, sceneBox, resultsArea);
 
   // ---- status -----------------------------------------------------------
+  let resultsDirty = true;
   async function pollStatus() {
     if (stopped) return;
     try {
       const { changed, doc } = await poll(jobPath);
       const wasRunning = isRunning(job);
       job = doc;
-      if (changed) renderStatus();
+      if (changed) {
+        renderStatus();
+        resultsDirty = true; // a new ETag: the run moved on (or ended)
+      }
       if (wasRunning && !isRunning(job)) refreshResults(); // the final numbers
+      statusBox.classList.remove('unreachable');
     } catch (e) {
-      clear(statusBox).append(el('p', { class: 'errors' }, explain(e)));
+      kvBox.replaceChildren(el('p', { class: 'errors' }, explain(e)));
     }
     if (!stopped && (!job || isRunning(job))) timers.push(setTimeout(pollStatus, STATUS_MS));
   }
 
+  let sceneLoaded = false;
   function renderStatus() {
     const g = job.granary || {};
-    const dismiss = isRunning(job) ? el('button', { type: 'button', class: 'danger', onclick: async () => {
-      if (!confirm('Dismiss this job? Its files are deleted.')) return;
-      try { await del(jobPath); } catch (e) { alert(explain(e)); }
-      pollStatus();
-    } }, 'Dismiss') : null;
-    const file = job.status === 'successful'
-      ? el('a', { href: resultPath(id, 'file'), download: `${id}.h5`, onclick: downloadFile }, 'Download HDF5') : null;
-    clear(statusBox).append(
-      el('header', {}, el('h3', {}, 'Status'), badge(job.status), el('span', { class: 'spacer' }),
-        file, el('a', { href: `#/compare?jobs=${encodeURIComponent(id)}` }, 'Compare…'), dismiss),
-      el('div', { class: 'controls' }, progressBar(job)),
-      el('dl', { class: 'kv', id: 'status-kv', dataset: { status: job.status } },
-        el('dt', {}, 'Process'), el('dd', {}, job.processID || '–'),
-        el('dt', {}, 'Stage'), el('dd', {}, stageText(job) || '–'),
-        el('dt', {}, 'Message'), el('dd', {}, job.message || '–'),
-        el('dt', {}, 'Progress'), el('dd', {}, `${num(job.progress, 3)} %`),
-        el('dt', {}, 'ETA'), el('dd', {}, etaText(job)),
-        el('dt', {}, 'Simulated time'), el('dd', {}, Number.isFinite(g.sim_time) ? `${num(g.sim_time)} s (step ${g.step})` : '–'),
-        el('dt', {}, 'Grains / in silo'), el('dd', {}, `${g.grains ?? '–'} / ${g.grains_in_silo ?? '–'}`),
-        el('dt', {}, 'Speed'), el('dd', {}, Number.isFinite(g.particle_steps_per_s) ? `${num(g.particle_steps_per_s, 3)} particle-steps/s` : '–'),
-        Number.isFinite(g.overweight) ? [el('dt', {}, 'Overweight'), el('dd', {}, `${num(g.overweight, 3)} W_D`)] : null,
-        g.parent ? [el('dt', {}, 'Sweep'), el('dd', {}, el('a', { href: `#/run/${encodeURIComponent(g.parent)}` }, g.parent))] : null,
-        g.error ? [el('dt', {}, 'Error'), el('dd', { class: 'error' }, g.error)] : null,
-        el('dt', {}, 'Created / started / finished'),
-        el('dd', {}, `${when(job.created)} / ${when(job.started)} / ${when(job.finished)}`)));
+    const parent = isSweepParent(job);
+    const name = sceneNameOf(job);
+    title.textContent = `Run ${[name, Number.isFinite(g.overweight) ? wText(g.overweight) : ''].filter(Boolean).join(' · ') || id}`;
+    title.title = id;
+    statusBadge.replaceChildren(badge(job.status));
+    fileLink.hidden = parent || job.status !== 'successful';
+    dismissBtn.hidden = !isRunning(job);
+    figLinks.hidden = false;
+    progressBox.replaceChildren(progressBar(job));
+    const running = job.status === 'running';
+    kvBox.replaceChildren(el('dl', { class: 'kv', id: 'status-kv', dataset: { status: job.status } },
+      el('dt', {}, 'Job'), el('dd', {}, id),
+      el('dt', {}, 'Process'), el('dd', {}, job.processID || '–'),
+      el('dt', {}, 'Stage'), el('dd', { id: 'status-stage' }, stageText(job) || '–'),
+      job.message ? [el('dt', {}, 'Message'), el('dd', {}, job.message)] : null,
+      el('dt', {}, 'Progress'), el('dd', {}, `${num(job.progress, 3)} %`),
+      running ? [el('dt', {}, 'ETA'), el('dd', {}, etaText(job))] : null,
+      el('dt', {}, running ? 'Simulated time (live)' : 'Simulated time'), el('dd', {}, Number.isFinite(g.sim_time) && g.step > 0 ? `${num(g.sim_time)} s (step ${g.step})` : '–'),
+      parent ? null : [el('dt', {}, 'Grains / in silo'), el('dd', {}, job.status === 'accepted' ? '– (queued)' : `${g.grains ?? '–'} / ${g.grains_in_silo ?? '–'}`)],
+      el('dt', {}, 'Speed'), el('dd', { id: 'status-speed' }, speedText(job)),
+      Number.isFinite(g.overweight) ? [el('dt', {}, 'Overweight'), el('dd', {}, wText(g.overweight))] : null,
+      g.parent ? [el('dt', {}, 'Sweep'), el('dd', {}, el('a', { href: `#/run/${encodeURIComponent(g.parent)}` }, g.parent))] : null,
+      g.error ? [el('dt', {}, 'Error'), el('dd', { class: 'error' }, g.error)] : null,
+      el('dt', {}, 'Created / started / finished'),
+      el('dd', {}, `${when(job.created)} / ${when(job.started)} / ${when(job.finished)}`)));
+    renderBanner();
     renderChildren(g.children);
+    resultsArea.hidden = parent;
+    if (!sceneLoaded) { sceneLoaded = true; loadScene(); }
   }
 
-  // A plain link cannot send the bearer token: with one set, fetch the file
-  // with it and hand the browser the bytes.
+  function renderBanner(extra = '') {
+    const g = job.granary || {};
+    let text = '';
+    let cls = 'run-banner';
+    if (job.status === 'failed') {
+      text = `This run failed${g.stage && g.stage !== 'end' ? ` in its ${g.stage} stage` : ''}: ${g.error || job.message || 'no message from the engine'}`;
+    } else if (job.status === 'dismissed') {
+      text = 'This run was dismissed (stopped by a user); its files were deleted.';
+      cls += ' warn';
+    }
+    banner.hidden = !text;
+    banner.className = cls;
+    if (text) {
+      banner.replaceChildren(el('strong', {}, job.status === 'failed' ? 'Failed run' : 'Dismissed run'), text,
+        extra ? el('div', {}, extra) : '');
+    }
+  }
+
+  async function loadScene() {
+    const found = await inputsOf(job).catch(() => null);
+    if (!found) {
+      sceneNote.textContent = 'The daemon does not report the scene of a job, and this browser did not submit it.';
+      scenePre.textContent = '';
+      return;
+    }
+    scenePre.textContent = JSON.stringify(found.inputs.scene, null, 2);
+    sceneNote.textContent = found.source === 'daemon' ? 'As the daemon holds it.'
+      : `As submitted from this browser${found.fromParent ? ` (the sweep ${found.fromParent.slice(0, 8)}'s scene with this run's overweight)` : ''}.`;
+    resubmit.disabled = false;
+    resubmit.onclick = () => {
+      stash({ processID: found.processID || job.processID, inputs: found.inputs, from: id });
+      location.hash = `#/submit?from=${encodeURIComponent(id)}`;
+    };
+  }
+
+  // The daemon names every file result.h5: fetch it (with the token, if
+  // any) and save it under the run's name.
   async function downloadFile(ev) {
-    if (!getToken()) return;
     ev.preventDefault();
+    const g = (job && job.granary) || {};
+    const name = [sceneNameOf(job) || 'run', Number.isFinite(g.overweight) ? (g.overweight > 0 ? `W${num(g.overweight, 3)}` : 'free') : '',
+      id.slice(0, 8)].filter(Boolean).join('_');
+    fileLink.dataset.filename = `${safeName(name)}.h5`;
     try {
-      const res = await fetch(resultPath(id, 'file'), { headers: { Authorization: `Bearer ${getToken()}` } });
-      if (!res.ok) throw new Error(`HTTP ${res.status}`);
-      const url = URL.createObjectURL(await res.blob());
-      const a = el('a', { href: url, download: `${id}.h5` });
-      document.body.append(a);
-      a.click();
-      a.remove();
-      setTimeout(() => URL.revokeObjectURL(url), 5000);
+      await downloadBlob(resultPath(id, 'file'), fileLink.dataset.filename);
     } catch (e) {
-      alert(`download failed: ${e.message}`);
+      alert(`download failed: ${explain(e)}`);
     }
   }
 
   function renderChildren(children) {
-    if (!Array.isArray(children) || !children.length) { childrenBox.hidden = true; return; }
+    if (!Array.isArray(children) || !children.length) {
+      if (isSweepParent(job)) {
+        childrenBox.hidden = false;
+        clear(childrenBox).append(el('p', { class: 'muted' }, job.status === 'successful' || job.status === 'running'
+          ? 'The sweep\'s runs are being queued…' : 'This sweep has no runs.'));
+      } else childrenBox.hidden = true;
+      return;
+    }
     childrenBox.hidden = false;
     const list = children.map((c) => (typeof c === 'string' ? { jobID: c } : c));
-    clear(childrenBox).append(el('header', {}, el('h3', {}, 'Sweep children'), el('span', { class: 'spacer' }),
-      el('a', { href: `#/compare?jobs=${list.map((c) => encodeURIComponent(c.jobID)).join(',')}` }, 'Compare the sweep')),
+    const ids = list.map((c) => c.jobID);
+    clear(childrenBox).append(el('header', {}, el('h3', {}, 'The sweep\'s runs'), el('span', { class: 'spacer' }),
+      el('a', { href: `#/compare?jobs=${ids.map(encodeURIComponent).join(',')}` }, 'Compare the sweep'),
+      el('a', { href: figureHref('1a', [id]) }, 'Paper figures')),
+    el('p', { class: 'note' }, 'A sweep pours and settles once; each run discharges that packing with its own overweight. Its results are its runs\'.'),
     el('ul', {}, ...list.map((c) => el('li', {},
-      el('a', { href: `#/run/${encodeURIComponent(c.jobID)}` }, c.jobID),
-      Number.isFinite(c.overweight) ? ` — W = ${num(c.overweight, 3)} W_D` : '',
-      c.status ? [' ', badge(c.status)] : ''))));
+      el('a', { href: `#/run/${encodeURIComponent(c.jobID)}` }, Number.isFinite(c.overweight) ? wText(c.overweight) : c.jobID.slice(0, 8)),
+      ` (${c.jobID.slice(0, 8)}) `, c.status ? badge(c.status) : ''))));
   }
 
   // ---- results ----------------------------------------------------------
   async function refreshResults() {
-    if (stopped) return;
+    if (stopped || (job && isSweepParent(job))) return;
+    resultsDirty = false;
     try {
-      summary = await result(id, 'summary');
+      summary = await summaryOf(id);
       renderSummary();
-      // The default block size follows the packing once the discharge has
-      // begun (its grain count is unknown before), unless the user chose one.
       const n0 = summary.packing && summary.packing.grains;
       if (!userSize && (blockSize === null || (!sizeFromPacking && Number.isFinite(n0)))) {
         blockSize = defaultBlockSize(n0);
@@ -181,9 +274,16 @@ export function mount(view, { id }) {
         sizeInput.value = String(blockSize);
       }
       await Promise.all([drawFlow(), drawSeries(), refreshBlocks(false)]);
+      if (job && job.status === 'failed') renderBanner('What it measured before it stopped is shown below (partial results).');
     } catch (e) {
       if (notReady(e)) {
-        clear(summaryBox).append(el('p', { class: 'muted' }, 'No result file yet (the run has not started writing).'));
+        const msg = !job || isRunning(job) ? 'No result file yet (the run has not started writing).'
+          : job.status === 'failed' ? 'The daemon kept no results for this failed run.'
+            : job.status === 'dismissed' ? 'No results: the run was dismissed and its files deleted.' : 'No results.';
+        clear(summaryBox).append(el('p', { class: 'muted', id: 'no-results' }, msg));
+        for (const cp of [flow, pressure, grains, heat, stages]) cp.panel.hidden = !isRunning(job);
+        profilesBox.hidden = !isRunning(job);
+        if (job && job.status === 'failed') renderBanner(msg);
       } else {
         clear(summaryBox).append(el('p', { class: 'errors' }, explain(e)));
       }
@@ -191,53 +291,66 @@ export function mount(view, { id }) {
   }
 
   function renderSummary() {
+    for (const cp of [flow, pressure, grains, heat, stages]) cp.panel.hidden = false;
+    profilesBox.hidden = false;
     const p = summary.packing || {};
     const g = summary.geometry || {};
     const d = summary.derived || {};
     const w = overweightOf(summary);
-    const row = (k, v) => [el('dt', {}, k), el('dd', {}, v)];
+    const final = !!summary.finished && !isRunning(job);
+    const live = final ? '' : el('span', { class: 'live', title: 'measured on what the run has written so far' }, 'live');
+    const row = (k, v, isLive = false) => [el('dt', {}, k), el('dd', {}, v, isLive && live ? live.cloneNode(true) : '')];
+    const forced = Number.isFinite(p.piston_mass) && p.piston_mass > 0;
+    const failed = job && job.status === 'failed';
     clear(summaryBox).append(el('header', {}, el('h3', {}, 'Summary'),
-      el('span', { class: 'muted' }, summary.finished ? 'final' : 'so far (live)')),
+      el('span', { class: final ? 'muted' : 'live', id: 'summary-state' },
+        final ? (failed ? 'partial (the run failed)' : 'final') : 'live: so far, not final')),
     el('div', { class: 'grid' },
       el('dl', { class: 'kv' },
         row('Grains at discharge start', num(p.grains, 6)),
-        row('Fill height', `${num(p.fill_height)} m`),
+        row('Fill height', `${num(p.fill_height)} m (h/Ds = ${num(p.fill_height / (2 * g.silo_radius), 3)})`),
         row('Bulk density', `${num(p.bulk_density)} kg/m³`),
         row('Solid fraction', num(p.solid_fraction)),
-        row('Piston', Number.isFinite(p.piston_mass) && p.piston_mass > 0
-          ? `${num(p.piston_mass)} kg (W = ${num(w, 3)} W_D)` : 'none')),
+        row('Piston', forced ? `${num(p.piston_mass)} kg (W = ${num(w, 3)} W_D)` : 'none (free discharge)')),
       el('dl', { class: 'kv' },
-        row('Silo radius Rs', `${num(g.silo_radius)} m`),
-        row('Orifice radius', `${num(g.orifice_radius)} m`),
+        row('Silo diameter Ds', `${num(2 * g.silo_radius)} m`),
+        row('Orifice diameter D', `${num(2 * g.orifice_radius)} m`),
         row('Grain diameter d', `${num(g.grain_diameter)} m`),
         row('Beverloo rate Q_B', `${num(p.beverloo_rate)} grains/s`)),
       el('dl', { class: 'kv', id: 'summary-derived' },
-        row('Steady rate Q', `${num(d.steady_rate)} grains/s`),
-        row('Q / Q_B', num(d.steady_over_beverloo)),
-        row('Onset height h\'', Number.isFinite(d.onset_height) ? `${num(d.onset_height)} m` : 'no rise'),
-        row('Discharge time', Number.isFinite(d.discharge_time) ? (d.discharge_time < 60 ? `${num(d.discharge_time)} s` : duration(d.discharge_time)) : '–'),
-        row('Status', d.status || '–'))));
+        row('Steady rate Q', `${num(d.steady_rate)} grains/s`, true),
+        row('Q / Q_B', num(d.steady_over_beverloo), true),
+        forced ? row('Onset height h\'', Number.isFinite(d.onset_height)
+          ? `${num(d.onset_height)} m (h'/Ds = ${num(d.onset_height / (2 * g.silo_radius), 3)})` : 'no rise measured', true) : null,
+        row(final ? 'Discharge time' : 'Discharge time so far', Number.isFinite(d.discharge_time)
+          ? (d.discharge_time < 60 ? `${num(d.discharge_time)} s` : duration(d.discharge_time)) : '–', true),
+        row('Outcome', final ? (d.status || '–') : 'running'))));
   }
 
+  let t0Plug = null;
   async function drawFlow() {
     const f = await result(id, 'flow', { max_points: 3000 }).catch((e) => {
       if (JSON.stringify((e && e.problem) || {}).includes('max_points')) return result(id, 'flow');
       throw e;
     });
-    const data = pairs(f.height, f.rate_over_beverloo);
+    t0Plug = f.time && f.time.length ? f.time[0] : null;
+    const Ds = 2 * summary.geometry.silo_radius;
+    const data = gapPairs(f.height, f.rate_over_beverloo, null, (h) => h / Ds);
     if (!data.length) { flow.setStatus('no discharge yet'); return; }
-    flow.set(lineOption({ xName: 'h (m)', yName: 'Q / Q_B', legend: false,
-      series: [{ name: 'Q/Q_B', data }], markLines: [{ yAxis: 1, name: 'Q_B' }] }));
+    flow.set(lineOption({ xName: 'h / Ds', yName: 'Q / Q_B', legend: false,
+      series: [{ name: 'Q/Q_B', data }], markLines: [{ yAxis: 1, name: 'Q = Q_B' }] }));
+    if (!summary.finished) flow.setStatus('live');
   }
 
   async function drawSeries() {
     const s = await series(id, ['bottom_pressure', 'grains_in_silo', 'discharged']);
     if (!s.time || !s.time.length) { pressure.setStatus('no samples yet'); return; }
-    pressure.set(lineOption({ xName: 't (s)', yName: 'P (Pa)', legend: false,
-      series: [{ name: 'bottom pressure', data: pairs(s.time, s.bottom_pressure) }] }));
-    grains.set(lineOption({ xName: 't (s)', yName: 'grains',
-      series: [{ name: 'in silo', data: pairs(s.time, s.grains_in_silo) },
-        { name: 'discharged', data: pairs(s.time, s.discharged) }] }));
+    const plug = t0Plug !== null ? [{ xAxis: t0Plug, name: 'plug removed' }] : [];
+    pressure.set(lineOption({ xName: 't (s)', yName: 'P (Pa)', legend: false, markLines: plug,
+      series: [{ name: 'bottom pressure', data: gapPairs(s.time, s.bottom_pressure) }] }));
+    grains.set(lineOption({ xName: 't (s)', yName: 'grains', markLines: plug,
+      series: [{ name: 'in silo', data: gapPairs(s.time, s.grains_in_silo) },
+        { name: 'discharged', data: gapPairs(s.time, s.discharged) }] }));
   }
 
   // ---- blocks, heat map, profiles ----------------------------------------
@@ -259,12 +372,13 @@ export function mount(view, { id }) {
       clear(blockChecks).append(el('span', { class: 'muted' }, 'none yet'));
       return;
     }
-    // Profiles: by default up to four blocks spread over the discharge.
+    // Profiles: by default up to four blocks spread over the whole discharge.
     for (const k of [...chosenBlocks]) if (!blocks.some((b) => b.index === k)) chosenBlocks.delete(k);
     if (!userPicked) chosenBlocks.clear();
     if (!chosenBlocks.size) {
-      const step = Math.max(1, Math.floor(blocks.length / 4));
-      for (let i = 0; i < blocks.length && chosenBlocks.size < 4; i += step) chosenBlocks.add(blocks[i].index);
+      const n = blocks.length;
+      const picks = n <= 4 ? blocks : [0.08, 0.4, 0.7, 0.92].map((f) => blocks[Math.round(f * (n - 1))]);
+      for (const b of picks) chosenBlocks.add(b.index);
     }
     clear(blockChecks).append(...blocks.map((b) => {
       const c = el('input', { type: 'checkbox', value: String(b.index), checked: chosenBlocks.has(b.index),
@@ -279,15 +393,18 @@ export function mount(view, { id }) {
     await Promise.all([drawHeatmap(), drawProfiles(), drawStages()]);
   }
 
+  const Ds = () => 2 * summary.geometry.silo_radius;
   function shortLabel(b) {
-    return `#${b.index}` + (Number.isFinite(b.height) ? ` h≈${(b.height * 1000).toFixed(0)} mm` : '');
+    return `#${b.index}` + (Number.isFinite(b.height) ? ` h/Ds≈${num(b.height / Ds(), 3)}` : '');
   }
 
   function blockLabel(b) {
-    const h = Number.isFinite(b.height) ? `, h ≈ ${(b.height * 1000).toFixed(0)} mm` : '';
+    const h = Number.isFinite(b.height) ? `, h/Ds ≈ ${num(b.height / Ds(), 3)}` : '';
     return `#${b.index} (${b.grains_min}–${b.grains_max} grains${h}, ${b.snapshots} snap.)`;
   }
 
+  const geometry = () => ({ R: summary.geometry.silo_radius, Ds: Ds(), z0: gridZ0(summary) });
+  const fieldLabel = (name) => (FIELD_NAMES.find((f) => f[0] === name) || [name, name])[1].replace(/ \(.*\)$/, '');
   async function drawHeatmap() {
     if (!blocks.length || blockSel.value === '') return;
     const name = fieldSel.value;
@@ -296,12 +413,11 @@ export function mount(view, { id }) {
     try {
       const doc = await result(id, 'field', { name, block, size: blockSize });
       heatDoc = doc;
-      // About 5 px per bin row, within what a screen shows at once.
-      heat.setHeight(Math.max(420, Math.min(900, doc.nz * 5 + 90)));
       const z0 = gridZ0(summary);
       const lines = zViews(summary).map((v) => ({ z: z0 + v.h, label: v.label }));
-      heat.set(heatmapOption(doc, { zLines: lines,
-        title: `${name}, block #${block} (${doc.snapshots} snapshots)` }));
+      const b = blocks.find((x) => x.index === block);
+      heat.render((w) => fieldMapsOption({ panels: [{ doc, title: `block ${b ? shortLabel(b) : `#${block}`} · ${doc.snapshots} snapshots` }],
+        width: w, maxHeight: 820, units: unitSel.value, geometry: geometry(), zLines: lines, name, label: fieldLabel(name), unit: doc.unit }));
       Object.assign(heat.panel.dataset, { field: name, block: String(block), size: String(blockSize), ready: '1' });
     } catch (e) {
       heat.setStatus(explain(e), true);
@@ -314,48 +430,36 @@ export function mount(view, { id }) {
     const gen = ++stageGen; // a later call supersedes this one
     const chosen = blocks.filter((b) => chosenBlocks.has(b.index));
     const name = fieldSel.value;
-    stagePanels.forEach((p) => p.dispose());
-    clear(stagesGrid);
-    stagePanels = chosen.map((b) => {
-      const p = chartPanel(`stage-${b.index}`, blockLabel(b).split(' (')[0] +
-        (Number.isFinite(b.height) ? ` · h ≈ ${(b.height * 1000).toFixed(0)} mm` : ''), {
-        height: 420,
-        csv: () => p.doc && { header: ['z (m)', 'r (m)', `${p.doc.name} (${p.doc.unit})`, 'count'],
-          rows: p.doc.z.flatMap((z, iz) => p.doc.r.map((r, ir) => [z, r, p.doc.values[iz][ir], p.doc.count[iz][ir]])) },
-      });
-      stagesGrid.append(p.panel);
-      return p;
-    });
     try {
       const docs = await Promise.all(chosen.map((b) => result(id, 'field', { name, block: b.index, size: blockSize })));
       if (gen !== stageGen || stopped) return;
-      const range = fieldRange(docs);
+      stageDocs = chosen.map((b, i) => ({ b, doc: docs[i] }));
       const z0 = gridZ0(summary);
       const lines = zViews(summary).map((v) => ({ z: z0 + v.h, label: v.label }));
-      docs.forEach((doc, i) => {
-        const p = stagePanels[i];
-        if (!p) return;
-        p.doc = doc;
-        p.setHeight(Math.max(360, Math.min(700, doc.nz * 4 + 90)));
-        p.set(heatmapOption(doc, { zLines: lines, range, compact: true }));
-        Object.assign(p.panel.dataset, { field: name, block: String(chosen[i].index), size: String(blockSize), ready: '1' });
-      });
+      const range = fieldRange(docs);
+      stages.render((w) => fieldMapsOption({ panels: chosen.map((b, i) => ({ doc: docs[i], title: shortLabel(b) })), width: w,
+        maxHeight: 700, units: unitSel.value, geometry: geometry(), zLines: lines, name, label: fieldLabel(name),
+        unit: docs[0] ? docs[0].unit : '', range, cols: w < 600 ? 2 : null }));
+      Object.assign(stages.panel.dataset, { field: name, blocks: chosen.map((b) => b.index).join(','), size: String(blockSize), ready: '1' });
     } catch (e) {
-      stagePanels.forEach((p) => p.setStatus(explain(e), true));
+      stages.setStatus(explain(e), true);
     }
   }
 
   async function drawProfiles() {
     const views = zViews(summary);
     if (!views.length || !blocks.length) return;
-    const [kind, title, yName, scaled] = PROFILE_KINDS.find((k) => k[0] === kindSel.value);
-    const name = kind === 'vr' ? 'vr' : 'vz';
+    const [kind, ptitle, yName, scaled, name, sign] = PROFILE_KINDS.find((k) => k[0] === kindSel.value);
+    const R = summary.geometry.silo_radius;
     if (profilePanels.length !== views.length) {
       profilePanels.forEach((p) => p.dispose());
       clear(profilesGrid);
       profilePanels = views.map((v, i) => {
-        const p = chartPanel(`profile-${i}`, v.label, { height: 280,
-          csv: () => seriesCsv(p.chart && p.chart.getOption(), 'r (m)', p.panel.dataset.y || 'value') });
+        const p = chartPanel(`profile-${i}`, v.label, { height: 300,
+          csv: () => seriesCsv(p.chart && p.chart.getOption(), 'r/R', p.panel.dataset.y || 'value'),
+          meta: runMeta(() => `${p.panel.dataset.title || 'profile'} at ${p.heading.textContent}`, {
+            lines: () => [`plane ${p.heading.textContent}; blocks ${p.panel.dataset.blocks} of ${blockSize} grains`],
+            stem: () => `${p.panel.dataset.kind}_${v.key}_blocks${(p.panel.dataset.blocks || '').replace(/,/g, '-')}` }) });
         profilesGrid.append(p.panel);
         return p;
       });
@@ -364,20 +468,23 @@ export function mount(view, { id }) {
     const chosen = blocks.filter((b) => chosenBlocks.has(b.index));
     await Promise.all(views.map(async (v, i) => {
       const panel = profilePanels[i];
+      // Fig. 5 reads v_r at z = d (where the inward flow peaks at r = D/2), not d/2
+      const h = name === 'vr' && i === 0 ? summary.geometry.grain_diameter : v.h;
+      panel.heading.textContent = name === 'vr' && i === 0 ? 'z = d' : v.label;
       try {
         const top = gridTop(summary);
-        if (z0 + v.h >= top) {
+        if (z0 + h >= top) {
           panel.dispose();
           panel.setStatus(`above the binned grid (top at ${(top * 1000).toFixed(1)} mm)`);
           return;
         }
         const docs = await Promise.all(chosen.map((b) => result(id, 'profile', {
-          name, z: z0 + v.h, block: b.index, size: blockSize, scaled: scaled ? 'true' : undefined })));
-        panel.set(lineOption({ xName: 'r (m)', yName,
-          series: docs.map((d, j) => ({ name: shortLabel(chosen[j]), data: pairs(d.r, d.values) })) }));
-        Object.assign(panel.panel.dataset, { kind, y: yName, name, z: String(z0 + v.h),
+          name, z: z0 + h, block: b.index, size: blockSize, scaled: scaled ? 'true' : undefined })));
+        panel.set(lineOption({ xName: 'r / R', yName, xMin: 0, xMax: 1,
+          series: docs.map((d, j) => ({ name: shortLabel(chosen[j]), data: gapPairs(d.r, d.values, d.count, (r) => r / R, (y) => sign * y) })) }));
+        Object.assign(panel.panel.dataset, { kind, y: yName, name, z: String(z0 + h), title: ptitle,
           blocks: chosen.map((b) => b.index).join(','), size: String(blockSize), ready: '1' });
-        panel.setStatus(`${title}, bin at z = ${(docs[0] ? docs[0].z * 1000 : NaN).toFixed(1)} mm`);
+        panel.setStatus(`${ptitle}, bin at z = ${(docs[0] ? docs[0].z * 1000 : NaN).toFixed(1)} mm`);
       } catch (e) {
         panel.setStatus(explain(e), true);
       }
@@ -387,13 +494,13 @@ export function mount(view, { id }) {
   // ---- loop -------------------------------------------------------------
   async function resultsLoop() {
     if (stopped) return;
-    await refreshResults();
+    if (resultsDirty) await refreshResults();
     if (!stopped && (!job || isRunning(job))) timers.push(setTimeout(resultsLoop, RESULTS_MS));
   }
   pollStatus().then(resultsLoop);
   return () => {
     stopped = true;
     timers.forEach(clearTimeout);
-    [flow, pressure, grains, heat, ...profilePanels, ...stagePanels].forEach((p) => p.dispose());
+    [flow, pressure, grains, heat, stages, ...profilePanels].forEach((p) => p.dispose());
   };
 }

@@ -5,6 +5,7 @@ import { post } from './api.js';
 import { el, clear } from './util.js';
 import { explain } from './jobs-common.js';
 import { PRESETS } from './presets.js';
+import { remember, unstash } from './scenes.js';
 
 // [pointer in the scene, label, kind, unit]; kind: text | int | real
 const GROUPS = [
@@ -52,7 +53,7 @@ function setAt(obj, pointer, value) {
   o[keys[keys.length - 1]] = value;
 }
 
-export function mount(view) {
+export function mount(view, params = new URLSearchParams()) {
   const inputs = new Map(); // pointer -> {input, wrap, error}
   const groupErrors = new Map(); // pointer -> element
   const general = el('div', { class: 'errors', id: 'submit-errors', role: 'alert' });
@@ -246,6 +247,7 @@ export function mount(view) {
     submitBtn.disabled = true;
     try {
       const doc = await post(`/processes/${processSel.value}/execution`, body);
+      remember(doc.jobID, processSel.value, body);
       location.hash = `#/run/${encodeURIComponent(doc.jobID)}`;
     } catch (e) {
       const errors = e.errors || [];
@@ -262,5 +264,21 @@ export function mount(view) {
   }
 
   applyPreset(PRESETS[0].id);
+  // "Edit and resubmit" from a run page: its scene in the JSON box.
+  const from = params.get('from');
+  const entry = from ? unstash() : null;
+  if (entry && entry.inputs && entry.inputs.scene) {
+    sourceSel.value = 'json';
+    processSel.value = entry.processID === 'silo-sweep' ? 'silo-sweep' : 'silo-discharge';
+    overweights.value = (entry.inputs.overweights || []).join(', ');
+    priority.value = entry.inputs.priority !== undefined ? String(entry.inputs.priority) : '0';
+    updateSource();
+    sceneText.value = JSON.stringify(entry.inputs.scene, null, 2);
+    updateProcess();
+    general.before(el('p', { class: 'note', id: 'resubmit-note' },
+      `The scene of run ${entry.from || from}, to edit and submit as a new run.`));
+  } else if (from) {
+    general.before(el('p', { class: 'note' }, `The scene of run ${from} is not known here; start from a preset.`));
+  }
   return () => {};
 }

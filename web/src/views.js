@@ -1,7 +1,7 @@
 // Fetching result views for the plots: block size choice, z_view heights,
 // and a series request that falls back when a daemon does not know
 // max_points. Shared by the run page and the compare page.
-import { result, ApiError } from './api.js';
+import { get, result, ApiError } from './api.js';
 
 export const FIELD_NAMES = [
   ['vz', 'v_z (m/s)'], ['vr', 'v_r (m/s)'], ['density', 'solid fraction'],
@@ -27,10 +27,10 @@ export function zViews(summary) {
   const Ds = 2 * g.silo_radius;
   if (![d, D, Ds].every(Number.isFinite)) return [];
   return [
-    { label: 'z = d/2', h: d / 2 },
-    { label: 'z = D/2', h: D / 2 },
-    { label: 'z = Ds/2', h: Ds / 2 },
-    { label: 'z = Ds', h: Ds },
+    { label: 'z = d/2', h: d / 2, key: 'd2' },
+    { label: 'z = D/2', h: D / 2, key: 'D2' },
+    { label: 'z = Ds/2', h: Ds / 2, key: 'Ds2' },
+    { label: 'z = Ds', h: Ds, key: 'Ds' },
   ];
 }
 
@@ -66,6 +66,106 @@ export async function series(jobId, names, maxPoints = 3000) {
 
 export function notReady(e) {
   return e instanceof ApiError && e.status === 404;
+}
+
+// z_view planes for a figure: Fig. 5 (v_r) uses z = d where the others use d/2.
+export function figurePlanes(summary, { radial = false } = {}) {
+  const v = zViews(summary);
+  if (radial && v.length) {
+    const d = summary.geometry.grain_diameter;
+    v[0] = { label: 'z = d', h: d, key: 'd' };
+  }
+  return v;
+}
+
+// Pairs [x, y] with [x, null] where y is missing or its bin held no grain
+// (count 0): the line breaks there instead of drawing a zero.
+export function gapPairs(xs, ys, counts = null, fx = (x) => x, fy = (y) => y) {
+  const out = [];
+  const n = Math.min(xs ? xs.length : 0, ys ? ys.length : 0);
+  for (let i = 0; i < n; i++) {
+    if (xs[i] === null) continue;
+    const empty = ys[i] === null || !Number.isFinite(ys[i]) || (counts && !(counts[i] > 0));
+    out.push([fx(xs[i]), empty ? null : fy(ys[i])]);
+  }
+  return out;
+}
+
+// The summary of a job's result, whichever shape the results document has:
+// /results/summary, or /results holding it (a "summary" member, an OGC
+// outputs map with the summary inline or as a link).
+export async function summaryOf(jobId) {
+  try {
+    return await result(jobId, 'summary');
+  } catch (e) {
+    if (!(e instanceof ApiError) || e.status !== 404 || /not-ready/.test(e.type)) throw e;
+    const doc = await get(`/jobs/${encodeURIComponent(jobId)}/results`);
+    const s = doc && (doc.summary || (doc.outputs && doc.outputs.summary));
+    if (s && s.packing) return s;
+    if (s && s.href) return get(s.href);
+    if (s && s.value && s.value.packing) return s.value;
+    throw e;
+  }
+}
+
+// The runs behind a list of job ids, a sweep's parent standing for its
+// children: [{job, summary|null, error|null, w}], sorted by W.
+export async function loadRuns(ids) {
+  const jobs = [];
+  const seen = new Set();
+  for (const id of ids) {
+    const job = await get(`/jobs/${encodeURIComponent(id)}`);
+    const ch = (job.granary && job.granary.children) || [];
+    const list = ch.length ? await Promise.all(ch.map((c) => get(`/jobs/${encodeURIComponent(typeof c === 'string' ? c : c.jobID)}`))) : [job];
+    for (const j of list) if (!seen.has(j.jobID)) { seen.add(j.jobID); jobs.push(j); }
+  }
+  const runs = await Promise.all(jobs.map(async (job) => {
+    try {
+      return { job, summary: await summaryOf(job.jobID), error: null };
+    } catch (e) {
+      return { job, summary: null, error: e };
+    }
+  }));
+  for (const r of runs) {
+    const g = r.job.granary || {};
+    r.w = Number.isFinite(g.overweight) ? g.overweight : wOf(r.summary);
+  }
+  runs.sort((a, b) => (a.w ?? -1) - (b.w ?? -1));
+  return runs;
+}
+
+function wOf(summary) {
+  const p = (summary && summary.packing) || {};
+  const g = (summary && summary.geometry) || {};
+  if (!Number.isFinite(g.silo_radius) || !Number.isFinite(p.bulk_density)) return null;
+  if (!(p.piston_mass > 0)) return 0;
+  return p.piston_mass / (2 * Math.PI * g.silo_radius ** 3 * p.bulk_density);
+}
+
+// Column height (m) of `grains` grains at the packing's solid fraction.
+export function columnHeight(summary, grains) {
+  const p = (summary && summary.packing) || {};
+  const g = (summary && summary.geometry) || {};
+  const d = g.grain_diameter;
+  const R = g.silo_radius;
+  const phi = p.solid_fraction;
+  if (![d, R, phi, grains].every(Number.isFinite) || !(phi > 0) || !(R > 0)) return NaN;
+  return grains * (Math.PI / 6) * d ** 3 / (phi * Math.PI * R * R);
+}
+
+// Runs `fn` over items with at most `limit` at a time (the daemon reads one
+// HDF5 file per view).
+export async function pool(items, limit, fn) {
+  const out = new Array(items.length);
+  let next = 0;
+  const worker = async () => {
+    while (next < items.length) {
+      const i = next++;
+      out[i] = await fn(items[i], i);
+    }
+  };
+  await Promise.all(Array.from({ length: Math.min(limit, items.length) }, worker));
+  return out;
 }
 
 // Pairs [x, y] of two arrays, skipping nulls.
