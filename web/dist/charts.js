@@ -6,7 +6,8 @@
 //
 // Layout rules: the top band of every chart (TOP px) holds only the zoom and
 // restore icons; legends go below the plot; line labels sit at the plot's left
-// end. Updates keep the user's zoom (a merge of the new series, not a rebuild).
+// end. Updates of a line chart keep the user's zoom (a merge of the new series,
+// not a rebuild); plots laid out for their width are drawn anew.
 import { el, download, toCsv, safeName, num } from './util.js';
 
 const registry = (window.__granaryCharts = window.__granaryCharts || {});
@@ -38,7 +39,7 @@ export function chartPanel(id, title, { height = 320, csv = null, note = '', met
     const m = (meta && meta()) || {};
     return { title: m.title || title, lines: m.lines || [], stem: m.stem || `${id}` };
   };
-  function apply(option) {
+  function apply(option, rebuild = false) {
     if (!chart) {
       chart = window.echarts.init(box, null, { renderer: 'canvas' });
       registry[id] = chart;
@@ -51,7 +52,7 @@ export function chartPanel(id, title, { height = 320, csv = null, note = '', met
     }
     // The same grids and axes: merge the series so the zoom stays; else rebuild.
     const s = shapeOf(option);
-    if (s === shape) chart.setOption(option, { replaceMerge: ['series', 'title', 'graphic'] });
+    if (s === shape && !rebuild) chart.setOption(option, { replaceMerge: ['series', 'title', 'graphic'] });
     else chart.setOption(option, { notMerge: true });
     shape = s;
   }
@@ -62,7 +63,9 @@ export function chartPanel(id, title, { height = 320, csv = null, note = '', met
       box.style.height = `${Math.round(h)}px`;
       if (chart) chart.resize();
     }
-    apply(option);
+    // laid out for the width (small multiples, field maps): drawn anew, as a
+    // merge of moved grids can leave a series without its axes
+    apply(option, true);
   }
   const api = {
     panel,

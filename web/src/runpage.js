@@ -229,7 +229,8 @@ export function mount(view, { id }) {
   async function downloadFile(ev) {
     ev.preventDefault();
     const g = (job && job.granary) || {};
-    const name = [sceneNameOf(job) || 'run', Number.isFinite(g.overweight) ? (g.overweight > 0 ? `W${num(g.overweight, 3)}` : 'free') : '',
+    const w = Number.isFinite(g.overweight) ? g.overweight : overweightOf(summary);
+    const name = [sceneNameOf(job) || 'run', Number.isFinite(w) ? (w > 0 ? `W${num(w, 3)}` : 'free') : '',
       id.slice(0, 8)].filter(Boolean).join('_');
     fileLink.dataset.filename = `${safeName(name)}.h5`;
     try {
