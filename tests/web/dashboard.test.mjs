@@ -10,7 +10,7 @@
 // a free run, a forced one, and one whose piston breaks the overlap limit, so it fails).
 // needs: chromium (Debian package) and `npm ci` in web/ (playwright-core).
 import { spawn } from 'node:child_process';
-import { mkdtempSync, mkdirSync, readFileSync, rmSync, existsSync } from 'node:fs';
+import { mkdtempSync, mkdirSync, readFileSync, readdirSync, rmSync, existsSync } from 'node:fs';
 import { createRequire } from 'node:module';
 import { tmpdir } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
@@ -170,6 +170,8 @@ function compareHeatmap(data, field) {
 
 async function main() {
   mkdirSync(artifacts, { recursive: true });
+  // this run's screenshots only (they are committed: a stale one would mislead)
+  for (const f of readdirSync(artifacts)) if (f.endsWith('.png')) rmSync(join(artifacts, f));
   const d = await startDaemon();
   console.log(`granaryd at ${d.base} (data ${d.dir})`);
   const profile = mkdtempSync(join(tmpdir(), 'granary-chromium-'));
@@ -553,6 +555,14 @@ async function main() {
     const p1 = await page.textContent(`${lrow} .progress`);
     check(kept.same && kept.focus && kept.checked, `the job list updated in place (${p0} -> ${p1}): same row, focus and tick kept`);
     check(/ETA/.test(await page.textContent(`${lrow} .eta`)), 'the running job shows an ETA');
+    await page.setViewportSize({ width: 390, height: 844 });
+    await sleep(600);
+    const runningNarrow = await page.evaluate((sel) => ({ over: document.documentElement.scrollWidth - window.innerWidth,
+      right: document.querySelector(`${sel} button`).getBoundingClientRect().right }), lrow);
+    check(runningNarrow.over <= 1 && runningNarrow.right <= 390, `at 390 px a running job's progress, ETA and Dismiss fit (overflow ${runningNarrow.over} px, Dismiss ends at ${runningNarrow.right.toFixed(0)} px)`);
+    await shot(page, '10-jobs-running-narrow');
+    await page.setViewportSize({ width: 1280, height: 900 });
+    await page.focus(`${lrow} input[type=checkbox]`);
     await page.keyboard.press('Shift+Tab');
     await page.keyboard.press('Shift+Tab');
     let onLink = false;

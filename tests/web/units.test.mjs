@@ -4,9 +4,9 @@ import { readFileSync, readdirSync } from 'node:fs';
 import { dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { gunzipSync } from 'node:zlib';
-import { toCsv, num } from '../../web/src/util.js';
-import { defaultBlockSize, zViews, gridZ0, gridTop, pairs, seriesCsv } from '../../web/src/views.js';
-import { overweightOf } from '../../web/src/jobs-common.js';
+import { toCsv, num, niceRange } from '../../web/src/util.js';
+import { defaultBlockSize, zViews, gridZ0, gridTop, pairs, seriesCsv, gapPairs, figurePlanes, columnHeight } from '../../web/src/views.js';
+import { overweightOf, stageText, speedText, smoothEta } from '../../web/src/jobs-common.js';
 
 let checks = 0;
 let failures = 0;
@@ -41,6 +41,32 @@ check(JSON.stringify(pairs([1, 2, 3], [4, null, 6])) === '[[1,4],[3,6]]', 'pairs
 const csv = seriesCsv({ series: [{ name: 's', data: [[1, 2], [3, 4]] }] }, 'x', 'y');
 check(csv.header.join() === 'series,x,y' && csv.rows.length === 2, 'plotted series as CSV rows');
 check(num(1234.5678) === '1235' && num(null) === '–' && num(1e-5) === '1.000e-5', 'number formatting');
+
+// Empty bins (count 0) and missing values are gaps, never zeros.
+check(JSON.stringify(gapPairs([1, 2, 3, 4], [5, 0, null, 7], [2, 0, 1, 3], (x) => x / 2)) === '[[0.5,5],[1,null],[1.5,null],[2,7]]',
+  'gapPairs: count 0 and null become gaps, x scaled');
+// Fig. 5 reads v_r at z = d, the others at d/2.
+check(figurePlanes(summary, { radial: true })[0].key === 'd' && close(figurePlanes(summary, { radial: true })[0].h, 0.001) &&
+  figurePlanes(summary)[0].key === 'd2', 'Fig. 5 plane z = d, Figs. 3-4 z = d/2');
+// h = N (pi/6) d^3 / (phi pi R^2): 1000 grains of 1 mm at 0.6 in R = 5 mm: 11.1 mm
+check(close(columnHeight({ packing: { solid_fraction: 0.6 }, geometry: { grain_diameter: 0.001, silo_radius: 0.005 } }, 1000),
+  1000 * (Math.PI / 6) * 1e-9 / (0.6 * Math.PI * 25e-6)), 'column height of a number of grains');
+const nr = niceRange(-0.0123, 1.02);
+check(nr.min === -0.25 && nr.max === 1.25 && nr.step === 0.25, `round axis bounds: ${JSON.stringify(nr)}`);
+// A finished run reads "finished", not the engine's one-past-the-end "end (5/4)".
+const done = { status: 'successful', granary: { stage: 'end', stage_index: 4, nstages: 4, particle_steps_per_s: 0 } };
+check(stageText(done) === 'finished' && speedText(done) === '–', `finished run: "${stageText(done)}", speed "${speedText(done)}"`);
+check(stageText({ status: 'running', granary: { stage: 'discharge', stage_index: 3, nstages: 4 } }) === 'discharge (4/4)', 'running stage with its number');
+check(stageText({ status: 'running', granary: { stage: 'end', stage_index: 4, nstages: 4 } }) === 'end', 'no "(5/4)" even while running');
+// The ETA moves a fraction of the way to a new report and at most a quarter
+// of itself (+5 s): 25 s then a report of 562 s two seconds later reads 34 s.
+const job = (eta) => ({ jobID: 'x', status: 'running', granary: { eta_s: eta } });
+smoothEta(job(25), 0);
+const e2 = smoothEta(job(562), 2000);
+check(close(e2, 23 + 0.25 * 23 + 5), `ETA 25 s then 562 s reads ${e2.toFixed(1)} s, not 562`);
+let e = e2;
+for (let t = 4000; t <= 60000; t += 2000) e = smoothEta(job(562 - t / 1000), t);
+check(e > 400 && e < 562, `and converges on a steady report within a minute (${e.toFixed(0)} s)`);
 
 // The served files are the sources as they are (npm run build after an edit).
 const web = join(dirname(fileURLToPath(import.meta.url)), '..', '..', 'web');

@@ -8,7 +8,9 @@
 // restore icons; legends go below the plot; line labels sit at the plot's left
 // end. Updates of a line chart keep the user's zoom (a merge of the new series,
 // not a rebuild); plots laid out for their width are drawn anew.
-import { el, download, toCsv, safeName, num } from './util.js';
+import { el, download, toCsv, safeName, num, niceRange } from './util.js';
+
+export { niceRange };
 
 const registry = (window.__granaryCharts = window.__granaryCharts || {});
 // Tableau-like colours, distinguishable in print and for most colour-blind readers.
@@ -239,9 +241,10 @@ export function lineOption({ xName, yName, series, xLog = false, yLog = false, x
     legend: showLegend ? { type: 'scroll', bottom: 2, left: 8, right: 8 } : undefined,
     toolbox: toolbox(),
     dataZoom: [{ type: 'inside', filterMode: 'none' }],
-    xAxis: { type: xLog ? 'log' : 'value', name: xName, inverse: xInverse, scale: true, min: xMin, max: xMax, ...axisStyle },
+    xAxis: { type: xLog ? 'log' : 'value', name: xName, inverse: xInverse, scale: true, min: xMin, max: xMax,
+      interval: xMin === 0 && xMax === 1 ? 0.2 : undefined, ...axisStyle },
     yAxis: { type: yLog ? 'log' : 'value', name: yName, scale: true, ...axisStyle, nameGap: 46 },
-    series: series.map((s, i) => lineSeries(s, i, i === 0 ? { markLine: mergeMarks(marks) } : {})),
+    series: series.map((s, i) => lineSeries(s, i, i === 0 && mergeMarks(marks) ? { markLine: mergeMarks(marks) } : {})),
   };
 }
 
@@ -275,6 +278,7 @@ export function gridOption({ cells, cols, width, cellHeight = 230, legend = true
     grids.push({ left: x, top: y, width: w, height: h, containLabel: false,
       ...(isInset ? { backgroundColor: 'rgba(255,255,255,0.92)', borderColor: '#999', borderWidth: 1, show: true } : {}) });
     xAxes.push({ gridIndex: gi, type: xLog ? 'log' : 'value', name: c.xName, scale: true, min: c.xMin, max: c.xMax,
+      interval: c.xMin === 0 && c.xMax === 1 ? (isInset ? 0.5 : 0.25) : undefined,
       ...axisStyle, nameGap: isInset ? 16 : 22, nameTextStyle: { fontWeight: isInset ? 'normal' : 'bold', fontSize: isInset ? 9 : 11 },
       axisLabel: { fontSize: isInset ? 8 : 10, hideOverlap: true }, splitNumber: isInset ? 2 : 4 });
     yAxes.push({ gridIndex: gi, type: 'value', name: c.yName, scale: true, min: c.yMin, max: c.yMax, interval: c.yStep,
@@ -328,20 +332,6 @@ export function gridOption({ cells, cols, width, cellHeight = 230, legend = true
       series,
     },
   };
-}
-
-// Round bounds and a tick step around [lo, hi] (a shared axis range that
-// still reads 0, 0.25, 0.5...): {min, max, step}.
-export function niceRange(lo, hi) {
-  if (!Number.isFinite(lo) || !Number.isFinite(hi)) return {};
-  if (lo === hi) { lo -= Math.abs(lo) * 0.1 || 1; hi += Math.abs(hi) * 0.1 || 1; }
-  const raw = (hi - lo) / 4;
-  const mag = 10 ** Math.floor(Math.log10(raw));
-  const step = [1, 2, 2.5, 5, 10].map((m) => m * mag).find((x) => x >= raw) || 10 * mag;
-  const min = Math.floor(lo / step - 1e-9) * step;
-  const max = Math.ceil(hi / step + 1e-9) * step;
-  const r = (x) => Number(x.toPrecision(12));
-  return { min: r(min), max: r(max), step: r(step) };
 }
 
 // Colour maps. Signed velocities: diverging, centred on 0, stagnant white,

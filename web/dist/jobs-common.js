@@ -71,7 +71,7 @@ export function smoothEta(job, now = Date.now()) {
 export function etaText(job) {
   if (job.status === 'accepted') return 'queued';
   const eta = smoothEta(job);
-  if (eta === null) return '–';
+  if (eta === null) return job.status === 'running' ? 'estimating…' : '–';
   if (eta < 60) return `≈ ${Math.max(1, Math.round(eta / 5) * 5)} s`;
   if (eta < 3600) return `≈ ${Math.round(eta / 60)} min`;
   return `≈ ${duration(Math.round(eta / 300) * 300)}`;

@@ -476,9 +476,11 @@ export function mount(view, { id }) {
         const top = gridTop(summary);
         if (z0 + h >= top) {
           panel.dispose();
+          panel.setHeight(0);
           panel.setStatus(`above the binned grid (top at ${(top * 1000).toFixed(1)} mm)`);
           return;
         }
+        panel.setHeight(300);
         const docs = await Promise.all(chosen.map((b) => result(id, 'profile', {
           name, z: z0 + h, block: b.index, size: blockSize, scaled: scaled ? 'true' : undefined })));
         panel.set(lineOption({ xName: 'r / R', yName, xMin: 0, xMax: 1,

@@ -72,3 +72,17 @@ export function download(filename, content, type = 'text/csv') {
 export function safeName(s) {
   return String(s || 'data').replace(/[^A-Za-z0-9._-]+/g, '_').slice(0, 80);
 }
+
+// Round bounds and a tick step around [lo, hi] (a shared axis range that
+// still reads 0, 0.25, 0.5...): {min, max, step}.
+export function niceRange(lo, hi) {
+  if (!Number.isFinite(lo) || !Number.isFinite(hi)) return {};
+  if (lo === hi) { lo -= Math.abs(lo) * 0.1 || 1; hi += Math.abs(hi) * 0.1 || 1; }
+  const raw = (hi - lo) / 5;
+  const mag = 10 ** Math.floor(Math.log10(raw));
+  const step = [1, 2, 2.5, 5, 10].map((m) => m * mag).find((x) => x >= raw) || 10 * mag;
+  const min = Math.floor(lo / step - 1e-9) * step;
+  const max = Math.ceil(hi / step + 1e-9) * step;
+  const r = (x) => Number(x.toPrecision(12));
+  return { min: r(min), max: r(max), step: r(step) };
+}

@@ -95,7 +95,7 @@ export function mount(view, params) {
       ? `sweep of ${(g.children || []).length} run(s)` : job.processID;
     r.sub.textContent = `${job.jobID.slice(0, 8)} · ${kind}`;
     r.statusCell.replaceChildren(badge(job.status), el('div', { class: 'job-sub' }, stageText(job)),
-      g.error ? el('div', { class: 'job-sub error', title: g.error }, g.error.length > 90 ? `${g.error.slice(0, 90)}…` : g.error) : '');
+      g.error ? el('div', { class: 'job-sub error hide-narrow', title: g.error }, g.error.length > 90 ? `${g.error.slice(0, 90)}…` : g.error) : '');
     r.progressCell.replaceChildren(progressBar(job), el('div', { class: 'eta' }, isRunning(job) ? `ETA ${etaText(job)}` : ''));
     r.grainsCell.textContent = job.status !== 'accepted' && Number.isFinite(g.grains_in_silo) && g.grains > 0 ? String(g.grains_in_silo) : '–';
     r.createdCell.textContent = when(job.created);
