@@ -365,6 +365,24 @@ async function main() {
     await page.goto(`${d.base}/#/run/${jobId}`);
     await page.waitForSelector('#panel-profile-1[data-ready="1"]', { timeout: 60000 });
 
+    // A failed run whose views answer (the daemon keeps a failed run's result
+    // file): its statusInfo rewritten to "failed" on the way to the page.
+    await page.route(`**/jobs/${jobId}`, async (route) => {
+      const res = await route.fetch({ headers: { ...route.request().headers(), 'if-none-match': '' } });
+      const doc = await res.json();
+      doc.status = 'failed';
+      doc.granary.error = 'stage discharge, step 1234: simulated failure for the test';
+      await route.fulfill({ status: 200, contentType: 'application/json', body: JSON.stringify(doc) });
+    });
+    await page.goto(`${d.base}/#/run/${jobId}?failed`);
+    await page.waitForSelector('#run-banner:not([hidden])', { timeout: 15000 });
+    await page.waitForSelector('#panel-heatmap[data-ready="1"]', { timeout: 60000 });
+    const fb = await page.textContent('#run-banner');
+    check(/simulated failure/.test(fb) && /partial/.test(fb) && /partial/.test(await page.textContent('#summary-state')),
+      `a failed run with results: banner with its error over its partial results ("${fb.slice(0, 80)}…")`);
+    await shot(page, '04b-failed-partial');
+    await page.unroute(`**/jobs/${jobId}`);
+
     // 6. A narrow screen: nothing wider than the viewport.
     await page.setViewportSize({ width: 390, height: 844 });
     await sleep(800);
@@ -578,7 +596,13 @@ async function main() {
     await page.waitForSelector('#panel-cmp-flow .chart canvas', { timeout: 60000 });
     await sleep(500);
     await page.evaluate(() => window.__granaryCharts['cmp-flow'].dispatchAction({ type: 'dataZoom', start: 20, end: 60 }));
+    let bad = 0;
+    let asked = 0;
+    const count = (res) => { if (res.url().includes('/jobs/')) { asked++; if (res.status() >= 400) bad++; } };
+    page.on('response', count);
     await sleep(11000); // two polls of a changing job
+    page.off('response', count);
+    check(bad === 0, `Compare with a live run: ${asked} requests in 11 s, ${bad} failing`);
     const z = await page.evaluate(() => { const o = window.__granaryCharts['cmp-flow'].getOption().dataZoom[0]; return [o.start, o.end]; });
     check(z[0] === 20 && z[1] === 60, `Compare keeps the zoom across updates (${z})`);
     await page.goto(`${d.base}/#/run/${long.jobID}`);

@@ -282,7 +282,7 @@ export function mount(view, { fig = '1a', params }) {
     p.render((w) => {
       const narrow = w < 700;
       return fieldMapsOption({ panels, width: w, units, name: 'vz', label: 'v_z', unit: 'm/s', range,
-        geometry: { R: geo.R, Ds: geo.Ds, z0: geo.z0 }, zLines, cols: narrow ? shown.length : null, maxHeight: narrow ? 2400 : 820, groups });
+        geometry: { R: geo.R, Ds: geo.Ds, z0: geo.z0 }, zLines, cols: narrow ? shown.length : null, maxHeight: narrow ? 2400 : 1400, groups });
     });
     rememberFigure({ panels: panels.map((x, i) => ({ job: cells[i].r.job.jobID, block: ctx.blockFor(cells[i].r, cells[i].hf), size: ctx.size, has: !!x.doc })) });
     return p;
