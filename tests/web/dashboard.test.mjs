@@ -456,6 +456,10 @@ async function main() {
     check(!!failedKid && okKids.length === ws.length - 1, `one child failed (W = ${failedKid && failedKid.granary.overweight}), the others succeeded`);
     await page.waitForSelector('#run-children li', { timeout: 30000 });
     check(await page.locator('#run-children li').count() === ws.length, 'the parent\'s page lists its children');
+    await page.waitForFunction((n) => document.querySelectorAll('#run-children li .badge.successful, #run-children li .badge.failed').length === n,
+      ws.length, { timeout: 10000 }).catch(() => {});
+    const kidBadges = await page.locator('#run-children li .badge').allTextContents();
+    check(JSON.stringify([...kidBadges].sort()) === JSON.stringify([...states].sort()), `the parent's page follows its runs to their end (${kidBadges.join(', ')})`);
     check(await page.locator('#download-h5').isHidden() && await page.locator('#run-results').isHidden(),
       'the sweep parent offers no HDF5 download (a 404) and no empty panels');
     await shot(page, '07-sweep-parent');

@@ -60,5 +60,11 @@ document.getElementById('token-button').addEventListener('click', () => {
   }
 });
 
+// "Skip to the page" (the first Tab stop): focus the page without a new route.
+document.querySelector('a.skip').addEventListener('click', (ev) => {
+  ev.preventDefault();
+  view.focus();
+});
+
 window.addEventListener('hashchange', route);
 window.addEventListener('load', route);

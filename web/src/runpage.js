@@ -152,7 +152,9 @@ export function mount(view, { id }) {
     } catch (e) {
       kvBox.replaceChildren(el('p', { class: 'errors' }, explain(e)));
     }
-    if (!stopped && (!job || isRunning(job))) timers.push(setTimeout(pollStatus, STATUS_MS));
+    // a sweep's parent ends before its runs: keep its list of runs current
+    const kidsLive = job && ((job.granary && job.granary.children) || []).some((c) => c && (c.status === 'running' || c.status === 'accepted'));
+    if (!stopped && (!job || isRunning(job) || kidsLive)) timers.push(setTimeout(pollStatus, STATUS_MS));
   }
 
   let sceneLoaded = false;
