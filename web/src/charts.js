@@ -282,7 +282,7 @@ export function gridOption({ cells, cols, width, cellHeight = 230, legend = true
       ...axisStyle, nameGap: isInset ? 16 : 22, nameTextStyle: { fontWeight: isInset ? 'normal' : 'bold', fontSize: isInset ? 9 : 11 },
       axisLabel: { fontSize: isInset ? 8 : 10, hideOverlap: true }, splitNumber: isInset ? 2 : 4 });
     yAxes.push({ gridIndex: gi, type: 'value', name: c.yName, scale: true, min: c.yMin, max: c.yMax, interval: c.yStep,
-      ...axisStyle, nameGap: isInset ? 26 : 40, nameTextStyle: { fontWeight: isInset ? 'normal' : 'bold', fontSize: isInset ? 9 : 11 },
+      ...axisStyle, nameGap: isInset ? 26 : 50, nameTextStyle: { fontWeight: isInset ? 'normal' : 'bold', fontSize: isInset ? 9 : 11 },
       axisLabel: { fontSize: isInset ? 8 : 10, hideOverlap: true }, splitNumber: isInset ? 2 : 4 });
     if (c.title) {
       titles.push({ text: c.title, left: x + w / 2, top: y - (isInset ? 13 : 16), textAlign: 'center',
@@ -301,9 +301,9 @@ export function gridOption({ cells, cols, width, cellHeight = 230, legend = true
   cells.forEach((c, i) => {
     const r = Math.floor(i / cols);
     const k = i % cols;
-    const x = left + k * colW + 50;
+    const x = left + k * colW + 60;
     const y = head + r * cellHeight + 20;
-    const w = colW - 62;
+    const w = colW - 72;
     const h = cellHeight - 62;
     addCell(c, x, y, w, h, false);
     if (c.inset) {

@@ -205,9 +205,11 @@ export function mount(view, params) {
       const inGrid = ok.filter((r) => gridZ0(r.summary) + h < gridTop(r.summary));
       if (!inGrid.length) {
         panel.dispose();
+        panel.setHeight(0);
         panel.setStatus('above the binned grid of every run');
         return;
       }
+      panel.setHeight(280);
       const docs = await Promise.all(ok.map((r) => {
         if (gridZ0(r.summary) + h >= gridTop(r.summary)) return null;
         if (r.blocks && !r.blocks.some((b) => b.index === block)) { missing.push(`${r.label}: not reached`); return null; }

@@ -181,7 +181,8 @@ export function mount(view, { id }) {
       parent ? null : [el('dt', {}, 'Grains / in silo'), el('dd', {}, job.status === 'accepted' ? '– (queued)' : `${g.grains ?? '–'} / ${g.grains_in_silo ?? '–'}`)],
       el('dt', {}, 'Speed'), el('dd', { id: 'status-speed' }, speedText(job)),
       Number.isFinite(g.overweight) ? [el('dt', {}, 'Overweight'), el('dd', {}, wText(g.overweight))] : null,
-      g.parent ? [el('dt', {}, 'Sweep'), el('dd', {}, el('a', { href: `#/run/${encodeURIComponent(g.parent)}` }, g.parent))] : null,
+      g.parent ? [el('dt', {}, 'Sweep'), el('dd', {}, el('a', { href: `#/run/${encodeURIComponent(g.parent)}` }, g.parent), ' · ',
+        el('a', { href: figureHref('1a', [g.parent]), id: 'sweep-figures' }, 'the sweep\'s figures'))] : null,
       g.error ? [el('dt', {}, 'Error'), el('dd', { class: 'error' }, g.error)] : null,
       el('dt', {}, 'Created / started / finished'),
       el('dd', {}, `${when(job.created)} / ${when(job.started)} / ${when(job.finished)}`)));
