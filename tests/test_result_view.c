@@ -299,6 +299,10 @@ static void check_errors(GrResultView *v)
           "unknown key rejected");
     CHECK(gr_view_query_set(&q, "scaled", "true", &err) == GR_OK && q.scaled == 1, "scaled=true");
     CHECK(gr_view_query_set(&q, "z", "0.0075", &err) == GR_OK && q.z == 0.0075, "z=0.0075");
+    CHECK(gr_view_query_set(&q, "window", "0", &err) == GR_ERR_INVALID &&
+              strcmp(err.path, "/query/window") == 0,
+          "window=0 rejected at /query/window");
+    CHECK(gr_view_query_set(&q, "window", "0.2", &err) == GR_OK && q.window == 0.2, "window=0.2");
 }
 
 static void check_series_csv(GrResultView *v)
@@ -484,6 +488,15 @@ int main(int argc, char **argv)
         CHECK_ABS(dh, 0.0, 1e-12, "live height = derived height (max abs diff)");
         CHECK_REL(num(json_object_get(fin, "steady_rate")),
                   num(json_object_get(live, "steady_rate")), 1e-12, "derived steady rate = live");
+        /* another window measures the flow again from the series */
+        GrViewQuery qw = gr_view_query_default();
+        qw.window = 4.0 * num(json_object_get(fin, "window"));
+        json_t *wide = gr_view_flow(v, &qw, &err);
+        CHECK(wide && strcmp(json_string_value(json_object_get(wide, "source")), "live") == 0 &&
+                  num(json_object_get(wide, "window")) == qw.window &&
+                  json_array_size(json_object_get(wide, "rate")) == json_array_size(fr),
+              "flow?window= measured again with that window");
+        json_decref(wide);
         json_t *s = gr_view_summary(v, &err);
         CHECK(s && json_is_true(json_object_get(s, "finished")), "summary says finished");
         CHECK_REL(num(json_object_get(json_object_get(s, "packing"), "grains")), 1000, 0,

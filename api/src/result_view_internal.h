@@ -74,10 +74,13 @@ typedef struct RvFlow {
     double *time, *rate, *height; /* n each */
     double beverloo_rate, steady_rate, onset_height, discharge_time;
     double onset_time, plateau_level, plateau_noise;
+    double window; /* s, of the rate */
     int has_plateau;
     int from_derived;
 } RvFlow;
-GrStatus rv_flow_compute(GrResultView *v, RvFlow *flow, GrError *err);
+/* window: the rate's window (s), NaN for the scene's (then a finished file's
+ * /derived is read as it is). */
+GrStatus rv_flow_compute(GrResultView *v, double window, RvFlow *flow, GrError *err);
 void rv_flow_free(RvFlow *flow);
 
 /* A double as JSON: a real, or null when not finite. */

@@ -30,7 +30,7 @@ GrViewQuery gr_view_query_default(void)
     memset(&q, 0, sizeof q);
     q.block = -1;
     q.size = GR_VIEW_DEFAULT_BLOCK_SIZE;
-    q.z = q.r = q.t0 = q.t1 = NAN;
+    q.z = q.r = q.t0 = q.t1 = q.window = NAN;
     return q;
 }
 
@@ -85,6 +85,13 @@ GrStatus gr_view_query_set(GrViewQuery *q, const char *key, const char *value, G
         return parse_long(key, value, 1, 1000000000L, &q->size, err);
     if (strcmp(key, "max_points") == 0)
         return parse_long(key, value, 0, 100000000L, &q->max_points, err);
+    if (strcmp(key, "window") == 0) {
+        GrStatus st = parse_real(key, value, &q->window, err);
+        if (st == GR_OK && !(q->window > 0.0 && q->window <= 10.0))
+            st = gr_error_set(err, GR_ERR_INVALID, "/query/window",
+                              "window must lie in (0, 10] s, got %g", q->window);
+        return st;
+    }
     if (strcmp(key, "z") == 0)
         return parse_real(key, value, &q->z, err);
     if (strcmp(key, "r") == 0)

@@ -188,6 +188,7 @@ static int flow_from_derived(GrResultView *v, RvFlow *f, GrError *err, GrStatus 
     f->rate = q;
     f->height = h;
     f->from_derived = 1;
+    rv_attr_double(v->file, "/parameters", "flow_window", &f->window);
     rv_attr_double(v->file, "/derived", "steady_rate", &f->steady_rate);
     rv_attr_double(v->file, "/derived", "onset_height", &f->onset_height);
     rv_attr_double(v->file, "/derived", "onset_time", &f->onset_time);
@@ -203,16 +204,16 @@ static int flow_from_derived(GrResultView *v, RvFlow *f, GrError *err, GrStatus 
     return 1;
 }
 
-GrStatus rv_flow_compute(GrResultView *v, RvFlow *f, GrError *err)
+GrStatus rv_flow_compute(GrResultView *v, double window_override, RvFlow *f, GrError *err)
 {
     memset(f, 0, sizeof *f);
     RvPacking p;
     rv_packing_load(v->file, &p);
     f->beverloo_rate = p.beverloo_rate;
     f->steady_rate = f->onset_height = f->discharge_time = NAN;
-    f->onset_time = f->plateau_level = f->plateau_noise = NAN;
+    f->onset_time = f->plateau_level = f->plateau_noise = f->window = NAN;
     GrStatus st = GR_OK;
-    if (v->has_derived && flow_from_derived(v, f, err, &st))
+    if (isnan(window_override) && v->has_derived && flow_from_derived(v, f, err, &st))
         return GR_OK;
     if (st != GR_OK)
         return st;
@@ -245,8 +246,10 @@ GrStatus rv_flow_compute(GrResultView *v, RvFlow *f, GrError *err)
     for (long i = m - 1; i >= 0; i--)
         d[i] -= d[0];
     if (st == GR_OK && m > 0) {
-        double window = NAN;
-        rv_attr_double(v->file, "/parameters", "flow_window", &window);
+        double window = window_override;
+        if (isnan(window))
+            rv_attr_double(v->file, "/parameters", "flow_window", &window);
+        f->window = window;
         GrFlowSeries fs;
         st = gr_flow_series_make(t, d, g, m, p.grain_diameter, p.solid_fraction, p.silo_radius,
                                  window > 0 ? window : 0.0, &fs, err);
@@ -296,7 +299,7 @@ static json_t *flow_plateau(const RvFlow *f)
 json_t *gr_view_flow(GrResultView *v, const GrViewQuery *q, GrError *err)
 {
     RvFlow f;
-    if (rv_flow_compute(v, &f, err) != GR_OK)
+    if (rv_flow_compute(v, q->window, &f, err) != GR_OK)
         return NULL;
     long *idx = malloc((size_t)(f.n > 0 ? f.n : 1) * sizeof *idx);
     double *qb = malloc((size_t)(f.n > 0 ? f.n : 1) * sizeof *qb);
@@ -320,6 +323,7 @@ json_t *gr_view_flow(GrResultView *v, const GrViewQuery *q, GrError *err)
         rv_set(doc, "onset_height", rv_num(f.onset_height), &ok);
         rv_set(doc, "onset_time", rv_num(f.onset_time), &ok);
         rv_set(doc, "plateau", flow_plateau(&f), &ok);
+        rv_set(doc, "window", rv_num(f.window), &ok);
         rv_set(doc, "source", json_string(f.from_derived ? "derived" : "live"), &ok);
         if (!ok) {
             json_decref(doc);
@@ -339,7 +343,7 @@ json_t *gr_view_summary(GrResultView *v, GrError *err)
     RvPacking p;
     rv_packing_load(v->file, &p);
     RvFlow f;
-    if (rv_flow_compute(v, &f, err) != GR_OK)
+    if (rv_flow_compute(v, NAN, &f, err) != GR_OK)
         return NULL;
     RvFields fl;
     if (rv_fields_load(v->file, &fl, err) != GR_OK) {

@@ -56,6 +56,8 @@ class Run:
         self.has_plateau = bool(pl.get("found"))
         self.t_plug = self.t[0] if len(self.t) else 0.0
         self.out = out
+        bl = load(out, f"{self.tag}-blocks.json").get("blocks", [])
+        self.block_h = {b["index"]: b.get("height") for b in bl}
 
     def field(self, name, k):
         f = load(self.out, f"{self.tag}-field-{name}-b{k}.json")
@@ -121,7 +123,9 @@ def main():
     ref = free or runs[0]
     ds, d, ro, rs = ref.ds, ref.d, ref.ro, ref.rs
     blocks = ref.blocks
-    hfill = [ref.h0 * (ref.n0 - (k + 0.5) * index["block"]) / ref.n0 for k in blocks]
+    # each h_fill: the mean column height of the block's snapshots (blocks view)
+    hfill = [ref.block_h.get(k) or ref.h0 * (ref.n0 - (k + 0.5) * index["block"]) / ref.n0
+             for k in blocks]
     figs = os.path.join(repro, "figures")
     os.makedirs(figs, exist_ok=True)
     claims = []
@@ -370,7 +374,7 @@ def main():
             claims.append(("Free: the surface dips at the centre; forced: flat",
                            f"surface at the wall minus at the axis: free {f1[2] * 1e3:.1f} mm, "
                            f"W={heavy.w:g}: {f2[2] * 1e3:.1f} mm (bins of {d * 1e3:.0f} mm)",
-                           verdict(f1[2] > 0 and abs(f2[2]) < f1[2]), f1[2] >= d))
+                           verdict(f1[2] > 0 and abs(f2[2]) < f1[2], f1[2] >= d)))
             claims.append(("Free: faster on the axis than at the wall",
                            f"at z = Ds: {f1[3]:.4f} against {f1[4]:.4f} m/s",
                            verdict(f1[3] > f1[4])))

@@ -11,10 +11,16 @@ import urllib.error
 import urllib.request
 
 OVERWEIGHTS = [0, 4, 20, 35, 114]
-BLOCK = 1000  # grains per block of grains remaining (the paper: 1e4 of 3e5)
-# The four column heights h_fill, in silo diameters, at which fields and
-# profiles are compared: the same grains remaining for every run.
-H_FILL_DS = [8.0, 5.0, 3.0, 1.5]
+BLOCK = int(os.environ.get("REPRO_BLOCK", "1000"))  # grains per block of grains remaining (the paper: 1e4 of 3e5)
+# The four column heights h_fill, as fractions of the settled column h0 (8, 5,
+# 3 and 1.5 Ds of a 10 Ds fill), at which fields and profiles are compared:
+# the same grains remaining for every run.
+H_FILL = [0.8, 0.5, 0.3, 0.15]
+# The flow rate's window (s): the study's flows are slow (about 3,000 grains/s
+# through a 6 d orifice), and a 0.25 s window holds some 700 grains, so the
+# windowed rate's noise is a few percent and a rise of the paper's size stands
+# out of it; the scene's own 0.05 s suits the paper's 44,000 grains/s.
+WINDOW = float(os.environ.get("REPRO_WINDOW", "0.25"))
 
 
 def call(url, body=None):
@@ -69,8 +75,8 @@ def main():
             break
         time.sleep(10)
     wall = time.time() - t0
-    index = {"url": url, "parent": parent, "wall_s": wall, "block": BLOCK,
-             "h_fill_ds": H_FILL_DS, "runs": []}
+    index = {"url": url, "parent": parent, "wall_s": wall, "block": BLOCK, "window": WINDOW,
+             "h_fill": H_FILL, "runs": []}
     for k in kids:
         jid = k["jobID"]
         info = call(f"{url}/jobs/{jid}")
@@ -78,7 +84,7 @@ def main():
         w = 0 if w is None else w
         tag = f"w{w:g}"
         summary = call(f"{url}/jobs/{jid}/results/summary")
-        flow = call(f"{url}/jobs/{jid}/results/flow")
+        flow = call(f"{url}/jobs/{jid}/results/flow?window={WINDOW:g}")
         series = call(f"{url}/jobs/{jid}/results/series?names=grains_in_silo,discharged,"
                       "bottom_pressure,bottom_force,piston_z,piston_force,stage&max_points=6000")
         blocks = call(f"{url}/jobs/{jid}/results/blocks?size={BLOCK}")
@@ -91,9 +97,14 @@ def main():
         n0 = pk["grains"]
         h0 = pk["fill_height"]
         chosen = []
-        for hds in H_FILL_DS:
-            remaining = n0 * (hds * 2 * rs) / h0
+        have = [b["index"] for b in blocks.get("blocks", []) if b.get("snapshots", 0) > 0]
+        for frac in H_FILL:
+            remaining = n0 * frac
             kblk = int((n0 - remaining) // BLOCK)
+            if kblk not in have:
+                # a run that clogged or ended before this column height: its
+                # nearest block that has snapshots, as the analysis notes
+                kblk = min(have, key=lambda b: abs(b - kblk)) if have else 0
             chosen.append(kblk)
             for name in ("vz", "vr", "count"):
                 f = call(f"{url}/jobs/{jid}/results/field?name={name}&block={kblk}&size={BLOCK}")

@@ -9,11 +9,15 @@
 #
 #   tests/repro/run.sh            run the sweep, fetch, analyse
 #   tests/repro/run.sh analyse    analyse what out/ holds again
+# REPRO_SCENE, REPRO_OUT and REPRO_REPORT choose another scene, data folder
+# and report folder (a quick trial of the pipeline on a small silo).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 top=$(cd "$here/../.." && pwd)
 build=${GRANARY_BUILD:-$top/build}
-out=$here/out
+out=${REPRO_OUT:-$here/out}
+scene=${REPRO_SCENE:-$here/scene.json}
+report=${REPRO_REPORT:-$here}
 py=/usr/bin/python3
 
 if [ "${1:-}" != analyse ]; then
@@ -27,9 +31,9 @@ if [ "${1:-}" != analyse ]; then
     trap 'kill $pid 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
     for _ in $(seq 100); do [ -s "$out/port" ] && break; sleep 0.1; done
     url=http://127.0.0.1:$(cat "$out/port")
-    "$py" "$here/fetch.py" "$url" "$here/scene.json" "$out"
+    "$py" "$here/fetch.py" "$url" "$scene" "$out"
     kill $pid
     wait $pid 2>/dev/null || true
     trap - EXIT
 fi
-"$py" "$here/analyse.py" "$out" "$here"
+"$py" "$here/analyse.py" "$out" "$report"

@@ -60,13 +60,16 @@ typedef struct GrViewQuery {
     double t0, t1;   /* s: snapshot (field, profile) or sample (series, flow) time window */
     int scaled;      /* profile: divide by v_z(0,0) of the same snapshots */
     long max_points; /* series/flow: keep at most this many samples (evenly strided), 0 = all */
+    double window;   /* s, flow: the rate's window instead of the scene's outputs.flow_window
+                        (the flow is then measured again from the series); NaN = the scene's */
 } GrViewQuery;
 
 /* All parameters unset, size at its default. */
 GrViewQuery gr_view_query_default(void);
 
 /* Sets one query parameter from its URL text (key "name", "names", "block",
- * "size", "z", "r", "t0", "t1", "scaled", "max_points", "format" (ignored)).
+ * "size", "z", "r", "t0", "t1", "scaled", "max_points", "window", "format"
+ * (ignored)).
  * Errors name the path "/query/<key>" and the reason; an unknown key is an error. */
 GrStatus gr_view_query_set(GrViewQuery *q, const char *key, const char *value, GrError *err);
 
