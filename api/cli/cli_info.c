@@ -49,6 +49,8 @@ int cli_print_result_summary(const char *path, FILE *out)
     line(out, "bulk_density", s.bulk_density, "kg/m3");
     line(out, "solid_fraction", s.solid_fraction, "");
     line(out, "piston_mass", s.piston_mass, "kg");
+    line(out, "w_d", s.w_d, "kg");
+    line(out, "overweight", s.overweight, "W_D");
     line(out, "beverloo_rate", s.beverloo_rate, "grains/s");
     line(out, "steady_rate", s.steady_rate, "grains/s");
     line(out, "steady_over_beverloo", s.steady_over_beverloo, "");

@@ -217,14 +217,27 @@ static void print_summary(RunCtx *c, const char *path, double wall, const GrSim 
         return;
     }
     printf("result: %s\n", path);
-    if (isnan(s.steady_rate)) {
+    if (isnan(s.discharge_time)) {
         printf("no discharge in this scene: no flow rate\n");
     } else {
-        printf("steady flow rate Q     %.6g grains/s\n", s.steady_rate);
+        if (isnan(s.steady_rate))
+            printf("steady flow rate Q     none: no initial plateau (the flow rises from the "
+                   "start)\n");
+        else
+            printf("steady flow rate Q     %.6g grains/s (the initial plateau)\n", s.steady_rate);
         printf("Q / Q_Beverloo         %.4g (Q_B = %.6g grains/s)\n", s.steady_over_beverloo,
                s.beverloo_rate);
-        printf("bulk density           %.6g kg/m3 (solid fraction %.4g)\n", s.bulk_density,
-               s.solid_fraction);
+        printf("bulk density           %.6g kg/m3 (solid fraction %.4g, h0 %.5g m)\n",
+               s.bulk_density, s.solid_fraction, s.fill_height);
+        if (s.piston_mass > 0)
+            printf("overweight             %.4g W_D = %.5g kg (W_D = %.5g kg)\n", s.overweight,
+                   s.piston_mass, s.w_d);
+        if (isnan(s.onset_height) && isnan(s.steady_rate))
+            printf("onset height h'        none (no plateau to leave)\n");
+        else if (isnan(s.onset_height))
+            printf("onset height h'        none: the flow never leaves its plateau upwards\n");
+        else
+            printf("onset height h'        %.5g m\n", s.onset_height);
     }
     printf("particle-steps/s       %.4g\n", wall > 0 ? c->particle_steps / wall : 0.0);
     printf("wall time              %.1f s\n", wall);

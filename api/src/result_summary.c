@@ -24,7 +24,8 @@ GrStatus gr_result_summary(const char *path, GrResultSummary *out, GrError *err)
     out->error_stage_index = -1;
     out->error_step = -1;
     out->error_time = NAN;
-    out->fill_height = out->bulk_density = out->solid_fraction = out->piston_mass = NAN;
+    out->fill_height = out->bulk_density = out->solid_fraction = out->piston_mass = out->w_d =
+        out->overweight = NAN;
     out->beverloo_rate = out->steady_rate = out->steady_over_beverloo = NAN;
     out->onset_height = out->discharge_time = NAN;
     hid_t f = H5Fopen(path, H5F_ACC_RDONLY, H5P_DEFAULT);
@@ -71,6 +72,8 @@ GrStatus gr_result_summary(const char *path, GrResultSummary *out, GrError *err)
         out->bulk_density = attr_or_nan(p, "bulk_density");
         out->solid_fraction = attr_or_nan(p, "solid_fraction");
         out->piston_mass = attr_or_nan(p, "piston_mass");
+        out->w_d = attr_or_nan(p, "w_d");
+        out->overweight = attr_or_nan(p, "overweight");
         out->beverloo_rate = attr_or_nan(p, "beverloo_rate");
         H5Gclose(p);
     }

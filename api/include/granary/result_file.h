@@ -84,6 +84,8 @@ typedef struct GrResultSummary {
     double bulk_density;           /* kg/m3 */
     double solid_fraction;
     double piston_mass;   /* kg */
+    double w_d;           /* kg, W_D of the measured packing */
+    double overweight;    /* W / W_D, 0 without a piston */
     double beverloo_rate; /* grains/s */
     double steady_rate;   /* grains/s */
     double steady_over_beverloo;
