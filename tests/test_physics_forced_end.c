@@ -221,6 +221,18 @@ int main(void)
     refused("another grain count", sh, &packing, "grains");
     free(sh);
 
+    /* a corrupt state is refused before anything is built from it */
+    sh = silo_json(0, D_ORIFICE, COUNT);
+    int32_t mat = packing.material[7];
+    packing.material[7] = 99;
+    refused("a grain of material 99", sh, &packing, "corrupt");
+    packing.material[7] = mat;
+    int64_t id = packing.id[3];
+    packing.id[3] = -5;
+    refused("a grain of id -5", sh, &packing, "corrupt");
+    packing.id[3] = id;
+    free(sh);
+
     /* 3. the free discharge and every overweight of the paper, from it */
     static const double ws[] = {0, 4, 20, 35, 114};
     for (int k = 0; k < 5; k++)

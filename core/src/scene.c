@@ -220,11 +220,17 @@ static double effective_modulus(const GrMaterial *a, const GrMaterial *b)
     return 1.0 / inv;
 }
 
-/* Elastic Hertz contact duration of a head-on impact at speed v. */
+/* Elastic Hertz contact duration of a head-on impact at speed v:
+ * 2.94328 delta_max / v with delta_max = (15 m* v^2 / (16 Y* sqrt(R*)))^(2/5),
+ * written as c^(2/5) v^(-1/5) so that no speed overflows it (v^2 would pass
+ * infinity above 1e154 m/s and let any dt through). A speed that is not
+ * finite has no contact time: 0, which no dt passes. */
 static double hertz_time(double mstar, double ystar, double rstar, double v)
 {
-    double dmax = pow(15.0 * mstar * v * v / (16.0 * ystar * sqrt(rstar)), 0.4);
-    return 2.94328 * dmax / v;
+    if (!isfinite(v))
+        return 0.0;
+    double c = 15.0 * mstar / (16.0 * ystar * sqrt(rstar));
+    return 2.94328 * pow(c, 0.4) * pow(v, -0.2);
 }
 
 /* The fastest a grain can plausibly hit something: what it starts with plus
@@ -500,6 +506,12 @@ static GrStatus check_grain_walls(const GrScene *s, long i, GrError *err)
             break;
         case GR_WALL_BASE: {
             double dist = x[2] - wall->z;
+            /* a grain starting under the plate would never be in the silo (under
+             * the orifice it would just count as discharged at once) */
+            if (dist < 0.0)
+                return gr_error_set(err, GR_ERR_INVALID, path,
+                                    "grain %ld starts below the base '%s' (z = %g m under %g m)", i,
+                                    wall->name, x[2], wall->z);
             if (fabs(dist) < r && rho > wall->orifice_radius && r - fabs(dist) > lim)
                 return gr_error_set(err, GR_ERR_INVALID, path,
                                     "grain %ld overlaps the base '%s' too deeply", i, wall->name);
@@ -544,6 +556,14 @@ static GrStatus check_list(const GrScene *s, GrError *err)
         if (!finite_pos(g->diameter[i])) {
             snprintf(path, sizeof path, "/grains/list/diameters/%ld", i);
             return invalid(err, path, "diameters must be positive finite numbers (m)");
+        }
+        if (g->velocity) {
+            /* finite components can still square past the largest double */
+            const double *v = &g->velocity[3 * i];
+            if (!isfinite(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])) {
+                snprintf(path, sizeof path, "/grains/list/velocities/%ld", i);
+                return invalid(err, path, "the grain's kinetic energy is not finite");
+            }
         }
         if (g->material[i] < 0 || g->material[i] >= s->nmaterials) {
             snprintf(path, sizeof path, "/grains/list/materials/%ld", i);

@@ -508,6 +508,46 @@ GrStatus gr_sim_save(const GrSim *sim, GrState *out, GrError *err)
     return GR_OK;
 }
 
+/* A state read from a file is checked before anything is built from it: ids,
+ * materials and wall indices in range, grains finite and of positive size,
+ * each history naming grains of the state. */
+static GrStatus check_state(const GrScene *sc, const GrState *st, int nin, GrError *err)
+{
+    const char *bad = "the saved state is corrupt";
+    int64_t maxid = -1;
+    for (long i = 0; i < st->n; i++) {
+        if (st->id[i] < 0 || st->id[i] > 4000000000LL)
+            return gr_error_set(err, GR_ERR_MISMATCH, NULL, "%s: grain %ld has id %lld", bad, i,
+                                (long long)st->id[i]);
+        if (st->material[i] < 0 || st->material[i] >= sc->nmaterials)
+            return gr_error_set(err, GR_ERR_MISMATCH, NULL,
+                                "%s: grain %ld has material %d, the scene has %d", bad, i,
+                                (int)st->material[i], sc->nmaterials);
+        if (!(st->radius[i] > 0.0 && isfinite(st->radius[i])))
+            return gr_error_set(err, GR_ERR_MISMATCH, NULL, "%s: grain %ld has radius %g", bad, i,
+                                st->radius[i]);
+        for (int a = 0; a < 3; a++)
+            if (!isfinite(st->position[3 * i + a]) || !isfinite(st->velocity[3 * i + a]))
+                return gr_error_set(err, GR_ERR_MISMATCH, NULL,
+                                    "%s: grain %ld has a non-finite position or velocity", bad, i);
+        if (st->id[i] > maxid)
+            maxid = st->id[i];
+    }
+    for (long k = 0; k < st->npairs; k++)
+        if (st->pair_a[k] < 0 || st->pair_b[k] < 0 || st->pair_a[k] > maxid ||
+            st->pair_b[k] > maxid)
+            return gr_error_set(err, GR_ERR_MISMATCH, NULL,
+                                "%s: contact history %ld names grains %lld and %lld", bad, k,
+                                (long long)st->pair_a[k], (long long)st->pair_b[k]);
+    for (long k = 0; k < st->nwall; k++)
+        if (st->wall_grain[k] < 0 || st->wall_grain[k] > maxid || st->wall_index[k] < 0 ||
+            st->wall_index[k] >= nin)
+            return gr_error_set(err, GR_ERR_MISMATCH, NULL,
+                                "%s: wall history %ld names grain %lld and wall %d of %d", bad, k,
+                                (long long)st->wall_grain[k], (int)st->wall_index[k], nin);
+    return GR_OK;
+}
+
 GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrState *st,
                       GrError *err)
 {
@@ -532,6 +572,8 @@ GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrSta
         return NULL;
     }
     const int nin = (int)mine[GR_PART_NWALLS];
+    if (check_state(scene, st, nin, err) != GR_OK)
+        return NULL;
     GrSim *sim = gr_sim_alloc(scene, opt, fixed, err);
     if (!sim)
         return NULL;
