@@ -20,7 +20,8 @@ endif()
 
 # Engine tests that are quick enough to run again under the sanitizers.
 foreach(name test_physics_normal_impact test_physics_oblique_impact test_physics_incline
-             test_physics_energy test_physics_sweep test_stability_cases)
+             test_physics_energy test_physics_sweep test_stability_cases
+             test_physics_tangential_history)
   if(TEST ${name})
     get_test_property(${name} LABELS _labels)
     set_tests_properties(${name} PROPERTIES LABELS "${_labels};sanitize")

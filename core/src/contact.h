@@ -10,6 +10,9 @@
  * Choices, on purpose:
  * - F_n may go negative at the very end of a contact (LIGGGHTS' default,
  *   limitForce off): then the restitution equals the input e for every speed.
+ * - The setup evaluation (the forces at t = 0, before the first step) reads
+ *   the histories but does not advance them (upd = 0), as LIGGGHTS' setup
+ *   does: the spring integrates v_t dt once per step, from the first step on.
  * - A history is cleared the moment its contact ends (LIGGGHTS keeps a
  *   grain-grain history until the next neighbour rebuild, which makes results
  *   depend on the skin; clearing at separation is the physical choice). */
@@ -30,10 +33,12 @@ typedef struct GrContactOut {
 
 /* n: unit normal from j to i; delta > 0 overlap; vr = v_i - v_j; ci, cj lever
  * arms R - delta/2; wi, wj angular velocities (NULL: none); xi: history (NULL
- * without friction); dt: time step. */
+ * without friction); dt: time step; upd: 1 to advance the history (a step), 0
+ * to read it only (the setup evaluation: no increment, no projection, no
+ * Coulomb shortening written back). */
 static inline void gr_contact(const GrPairCoef *c, double rstar, double mstar, double delta,
                               const double n[3], const double vr[3], double ci, double cj,
-                              const double *wi, const double *wj, double *xi, double dt,
+                              const double *wi, const double *wj, double *xi, double dt, int upd,
                               GrContactOut *out)
 {
     double srd = sqrt(rstar * delta);
@@ -68,17 +73,21 @@ static inline void gr_contact(const GrPairCoef *c, double rstar, double mstar, d
     }
     double vtr[3] = {vt[0] - (ws[1] * n[2] - ws[2] * n[1]), vt[1] - (ws[2] * n[0] - ws[0] * n[2]),
                      vt[2] - (ws[0] * n[1] - ws[1] * n[0])};
-    /* history: integrate, then project onto the tangent plane (no rescaling) */
-    xi[0] += vtr[0] * dt;
-    xi[1] += vtr[1] * dt;
-    xi[2] += vtr[2] * dt;
-    double xn = xi[0] * n[0] + xi[1] * n[1] + xi[2] * n[2];
-    xi[0] -= xn * n[0];
-    xi[1] -= xn * n[1];
-    xi[2] -= xn * n[2];
+    /* history: integrate, then project onto the tangent plane (no rescaling);
+     * x is the history this evaluation uses, written back only when upd */
+    double x[3] = {xi[0], xi[1], xi[2]};
+    if (upd) {
+        x[0] += vtr[0] * dt;
+        x[1] += vtr[1] * dt;
+        x[2] += vtr[2] * dt;
+        double xn = x[0] * n[0] + x[1] * n[1] + x[2] * n[2];
+        x[0] -= xn * n[0];
+        x[1] -= xn * n[1];
+        x[2] -= xn * n[2];
+    }
     double st = 8.0 * c->gstar * srd;
     double kt = st;
-    double ft[3] = {-kt * xi[0], -kt * xi[1], -kt * xi[2]};
+    double ft[3] = {-kt * x[0], -kt * x[1], -kt * x[2]};
     double ft2 = ft[0] * ft[0] + ft[1] * ft[1] + ft[2] * ft[2];
     double fmax = c->mu * fabs(fn);
     if (ft2 > fmax * fmax) {
@@ -87,14 +96,19 @@ static inline void gr_contact(const GrPairCoef *c, double rstar, double mstar, d
         ft[0] *= s;
         ft[1] *= s;
         ft[2] *= s;
-        xi[0] = -ft[0] / kt;
-        xi[1] = -ft[1] / kt;
-        xi[2] = -ft[2] / kt;
+        x[0] = -ft[0] / kt;
+        x[1] = -ft[1] / kt;
+        x[2] = -ft[2] / kt;
     } else {
         double gt = c->gt_fac * q;
         ft[0] -= gt * vtr[0];
         ft[1] -= gt * vtr[1];
         ft[2] -= gt * vtr[2];
+    }
+    if (upd) {
+        xi[0] = x[0];
+        xi[1] = x[1];
+        xi[2] = x[2];
     }
     out->f[0] += ft[0];
     out->f[1] += ft[1];
@@ -186,10 +200,11 @@ static inline __attribute__((always_inline)) GrVd gr_vsqrt(GrVd a)
 /* Lanes l .. l + GR_VW - 1 of a chunk: rot with rotation and friction (else
  * normal force only), mono with the constants R* = rstar_c, m* = mstar_c, uc
  * the coefficients of every pair when the grains are of one material (then
- * the chunk's coefficient rows are not filled), else NULL. */
+ * the chunk's coefficient rows are not filled), else NULL; upd as in
+ * gr_contact (0: the history rows are read and left as they are). */
 static inline __attribute__((always_inline)) void
 gr_contact_block(GrContactChunk *restrict c, int l, const GrPairCoef *uc, const int rot,
-                 const int mono, double rstar_c, double mstar_c, double dt)
+                 const int mono, double rstar_c, double mstar_c, double dt, int upd)
 {
 #define LD(f) gr_vload(&c->f[l])
 #define ST(f, v) gr_vstore(&c->f[l], (v))
@@ -242,13 +257,15 @@ gr_contact_block(GrContactChunk *restrict c, int l, const GrPairCoef *uc, const 
     GrVd vtr1 = vt1 - (ws2 * n0 - ws0 * n2);
     GrVd vtr2 = vt2 - (ws0 * n1 - ws1 * n0);
     GrVd x0 = LD(xix), x1 = LD(xiy), x2 = LD(xiz);
-    x0 += vtr0 * dt;
-    x1 += vtr1 * dt;
-    x2 += vtr2 * dt;
-    GrVd xn = x0 * n0 + x1 * n1 + x2 * n2;
-    x0 -= xn * n0;
-    x1 -= xn * n1;
-    x2 -= xn * n2;
+    if (upd) {
+        x0 += vtr0 * dt;
+        x1 += vtr1 * dt;
+        x2 += vtr2 * dt;
+        GrVd xn = x0 * n0 + x1 * n1 + x2 * n2;
+        x0 -= xn * n0;
+        x1 -= xn * n1;
+        x2 -= xn * n2;
+    }
     GrVd kt = 8.0 * CF(gstar, gstar) * srd;
     GrVd ft0 = -kt * x0, ft1 = -kt * x1, ft2_ = -kt * x2;
     GrVd ft2 = ft0 * ft0 + ft1 * ft1 + ft2_ * ft2_;
@@ -263,9 +280,11 @@ gr_contact_block(GrContactChunk *restrict c, int l, const GrPairCoef *uc, const 
     ft0 = gr_vsel(slide, fs0, fk0);
     ft1 = gr_vsel(slide, fs1, fk1);
     ft2_ = gr_vsel(slide, fs2, fk2);
-    ST(xix, gr_vsel(slide, -fs0 / kt, x0));
-    ST(xiy, gr_vsel(slide, -fs1 / kt, x1));
-    ST(xiz, gr_vsel(slide, -fs2 / kt, x2));
+    if (upd) {
+        ST(xix, gr_vsel(slide, -fs0 / kt, x0));
+        ST(xiy, gr_vsel(slide, -fs1 / kt, x1));
+        ST(xiz, gr_vsel(slide, -fs2 / kt, x2));
+    }
     ST(fx, f0 + ft0);
     ST(fy, f1 + ft1);
     ST(fz, f2 + ft2_);

@@ -47,10 +47,10 @@ static inline double keep_bits(double x, uint64_t mask)
 #endif
 #define GR_CHUNK_KERNEL(name, rot, mono)                                                           \
     GR_KERNEL_ATTRS static void name(GrContactChunk *restrict c, int nl, const GrPairCoef *uc,     \
-                                     double rstar, double mstar, double dt)                        \
+                                     double rstar, double mstar, double dt, int upd)               \
     {                                                                                              \
         for (int l = 0; l < nl; l += GR_VW)                                                        \
-            gr_contact_block(c, l, uc, rot, mono, rstar, mstar, dt);                               \
+            gr_contact_block(c, l, uc, rot, mono, rstar, mstar, dt, upd);                          \
     }
 GR_CHUNK_KERNEL(chunk_rot_mono, 1, 1)
 GR_CHUNK_KERNEL(chunk_rot_poly, 1, 0)
@@ -79,6 +79,8 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
     const double dt = sim->dt;
     const int mono = sim->mono;
     const double mono_rstar = sim->mono_rstar, mono_mstar = sim->mono_mstar;
+    /* the setup evaluation reads the histories without advancing them */
+    const int upd = !sim->setup_pass;
     double maxov = 0.0;
     long maxg = -1;
 
@@ -189,13 +191,13 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
 #undef GR_PAD
         }
         if (rot && mono)
-            chunk_rot_mono(&ch, nv, uc, mono_rstar, mono_mstar, dt);
+            chunk_rot_mono(&ch, nv, uc, mono_rstar, mono_mstar, dt, upd);
         else if (rot)
-            chunk_rot_poly(&ch, nv, uc, 0.0, 0.0, dt);
+            chunk_rot_poly(&ch, nv, uc, 0.0, 0.0, dt, upd);
         else if (mono)
-            chunk_nrm_mono(&ch, nv, uc, mono_rstar, mono_mstar, dt);
+            chunk_nrm_mono(&ch, nv, uc, mono_rstar, mono_mstar, dt, upd);
         else
-            chunk_nrm_poly(&ch, nv, uc, 0.0, 0.0, dt);
+            chunk_nrm_poly(&ch, nv, uc, 0.0, 0.0, dt, upd);
         /* The force on i is summed from 0.0 over its contacts and added to
          * frc[i] after the last one, as one loop over the pairs would; the
          * first and last contacts of i are found by masks, not branches (the
@@ -270,12 +272,12 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
         GrContactOut o;
         if (rot) {
             double wi[3] = {omg[i].x, omg[i].y, omg[i].z};
-            gr_contact(c, pi.w, 1.0 / vi.w, delta, n, vr, ci, 0.0, wi, NULL, hit->xi, dt, &o);
+            gr_contact(c, pi.w, 1.0 / vi.w, delta, n, vr, ci, 0.0, wi, NULL, hit->xi, dt, upd, &o);
             trq[i].x += o.ti[0];
             trq[i].y += o.ti[1];
             trq[i].z += o.ti[2];
         } else {
-            gr_contact(c, pi.w, 1.0 / vi.w, delta, n, vr, ci, 0.0, NULL, NULL, NULL, dt, &o);
+            gr_contact(c, pi.w, 1.0 / vi.w, delta, n, vr, ci, 0.0, NULL, NULL, NULL, dt, upd, &o);
         }
         frc[i].x += o.f[0];
         frc[i].y += o.f[1];

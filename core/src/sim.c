@@ -190,7 +190,8 @@ static GrSim *create_filled(const GrScene *scene, const GrRunOptions *opt, GrErr
     return sim;
 }
 
-/* forces at t = 0, which the first half kick needs */
+/* forces at t = 0, which the first half kick needs: the setup evaluation,
+ * which leaves the tangential histories as they are (LIGGGHTS' setup) */
 static GrSim *first_forces(GrSim *sim, GrError *err)
 {
     if (!sim)
@@ -199,7 +200,9 @@ static GrSim *first_forces(GrSim *sim, GrError *err)
         gr_sim_free(sim);
         return NULL;
     }
+    sim->setup_pass = 1;
     gr_forces(sim);
+    sim->setup_pass = 0;
     return sim;
 }
 

@@ -244,6 +244,7 @@ struct GrSim {
     int cyl_wall;  /* -1 none */
     double exit_z; /* grains below leave */
     int force_rebuild;
+    int setup_pass; /* the forces at t = 0: histories read, not advanced (contact.h) */
     int want_virial;
     int kick_pending; /* the grains' second half kick of the last step is not done yet */
     /* the last drift's largest squared displacement since the rebuild (0

@@ -11,6 +11,9 @@ CASES = {
     "wall": ("contact_wall.in", "contact-wall.json"),
     "oblique": ("contact_oblique.in", "contact-oblique.json"),
     "oblique80": ("contact_oblique.in", "contact-oblique80.json"),
+    # the setup evaluation: touching grains sliding past each other
+    "slide": ("contact_slide.in", "contact-slide.json"),
+    "slidewall": ("contact_slide.in", "contact-slidewall.json"),
 }
 
 MU, E, R = 0.5, 0.95, 0.0005
@@ -21,6 +24,8 @@ def liggghts_vars(case, grains):
     if case.startswith("oblique"):
         v = grains["velocities"][0]
         return {"case": case, "vx": repr(float(v[0])), "vdown": repr(-float(v[2]))}
+    if case == "slidewall":
+        return {"case": case, "wall": 1}
     return {}
 
 
@@ -32,6 +37,11 @@ def outcome(traj, case, grains):
     a = traj[min(traj)]
     v0, v1 = np.array(grains["velocities"][0], float), a[-1, 4:7]
     w1 = a[-1, 7:10]
+    if case.startswith("slide"):
+        # the tangential force of the setup evaluation (step 0; LIGGGHTS' dump
+        # only: Granary's file holds no forces, tests/test_physics_tangential_history.c
+        # checks its value against this one)
+        return {"ft0": float(a[0, 10]) if a[0, 0] == 0 else float("nan")}
     if case == "pair":
         return {"e_n": abs(v1[0] / v0[0])}
     out = {"e_n": abs(v1[2] / v0[2])}
@@ -51,6 +61,8 @@ def outcome(traj, case, grains):
 def theory(case, grains):
     """Maw, Barber and Fawcett: gross sliding when tan(theta) > 3.5 mu (1 + e),
     then e_t = 1 - mu (1 + e)/tan(theta) and R w / v_n = 2.5 mu (1 + e)."""
+    if case.startswith("slide"):
+        return {"ft0": setup_damping(case == "slidewall", 1e-5, 0.01)}
     if not case.startswith("oblique"):
         return {"e_n": E}
     v = grains["velocities"][0]
@@ -58,6 +70,18 @@ def theory(case, grains):
     if tan > 3.5 * MU * (1 + E):
         return {"e_n": E, "e_t": 1 - MU * (1 + E) / tan, "spin": 2.5 * MU * (1 + E)}
     return {"e_n": E}
+
+
+def setup_damping(wall, delta, v_t):
+    """-gamma_t v_t, the tangential force of the setup evaluation (the history
+    not advanced): Hertz-Mindlin with LIGGGHTS' damping, the bench's material."""
+    y, nu, rho = 7.0e7, 0.25, 2500.0
+    m = rho * math.pi / 6 * (2 * R) ** 3
+    rs, ms = (R, m) if wall else (R / 2, m / 2)
+    gs = y / (4 * (2 - nu) * (1 + nu))
+    beta = math.log(E) / math.sqrt(math.log(E) ** 2 + math.pi ** 2)
+    st = 8 * gs * math.sqrt(rs * delta)
+    return 2 * math.sqrt(5.0 / 6.0) * beta * math.sqrt(st * ms) * v_t
 
 
 def compare(lig, gra, speed):

@@ -261,16 +261,22 @@ def write(out, path):
              "at 1 m/s, 45 and 80 degrees from the normal, mu = 0.5. Each starts exactly at "
              "touching. Theory: e_n = e (its phase average; one contact of ~10 steps scatters by "
              "about 0.5%), and for gross sliding (80 degrees) e_t = 1 - mu (1+e)/tan(theta), "
-             "R w / v_n = 2.5 mu (1+e). Largest differences over all steps: positions in d, "
+             "R w / v_n = 2.5 mu (1+e). (d) Grains already overlapping by 1e-5 m and sliding "
+             "past each other at 0.01 m/s (slide: two grains, slidewall: a grain on a plane): "
+             "the setup evaluation does not advance the tangential history, so the initial "
+             "tangential force ft0 is the damping alone, -gamma_t v_t (LIGGGHTS' dump; Granary's "
+             "file holds no forces, tests/test_physics_tangential_history.c checks its value). "
+             "Largest differences over all steps: positions in d, "
              "velocities and R w relative to the impact speed.\n")
     w.append("| case | quantity | theory | LIGGGHTS | Granary |")
     w.append("|---|---|---|---|---|")
     for case, r in C.items():
-        for q in ("e_n", "e_t", "spin"):
+        for q in ("e_n", "e_t", "spin", "ft0"):
+            fq = "%.4f" if q in ("e_n", "e_t", "spin") else "%.6g"
             if q in r.get("liggghts", {}):
-                w.append("| %s | %s | %s | %s | %s |" % (case, q, f(r["theory"].get(q), "%.4f"),
-                                                         f(r["liggghts"].get(q), "%.4f"),
-                                                         f((r.get("granary") or {}).get(q), "%.4f")))
+                w.append("| %s | %s | %s | %s | %s |" % (case, q, f(r["theory"].get(q), fq),
+                                                         f(r["liggghts"].get(q), fq),
+                                                         f((r.get("granary") or {}).get(q), fq)))
         for row, dd in (r.get("difference") or {}).items():
             w.append("| %s | max diff grain %s: x/d, v/v0, Rw/v0 | | | %s, %s, %s |" % (
                 case, row, f(dd["dx_over_d"], "%.2g"), f(dd["dv_over_v"], "%.2g"), f(dd["dRw_over_v"], "%.2g")))
