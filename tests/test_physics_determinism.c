@@ -10,7 +10,8 @@
 #include <omp.h>
 #include <sched.h>
 
-static char *scene_json(int seed)
+/* numerics: extra members after sync_every ("" for none) */
+static char *scene_json_with(int seed, const char *numerics)
 {
     return pu_printf(
         "{\"name\": \"determinism\", \"seed\": %d, \"gravity\": [0, 0, %g],"
@@ -30,9 +31,17 @@ static char *scene_json(int seed)
         " {\"type\": \"remove_plug\", \"wall\": \"base\"},"
         " {\"type\": \"discharge\", \"grains_left\": 0, \"stall_time\": 0, \"max_time\": 0.03}],"
         " \"outputs\": {\"series_interval\": 1e-3},"
-        " \"numerics\": {\"dt\": 5e-6, \"sync_every\": 2000}}",
-        seed, -PU_G, PU_Y, PU_NU, PU_RHO, PU_D);
+        " \"numerics\": {\"dt\": 5e-6, \"sync_every\": 2000%s}}",
+        seed, -PU_G, PU_Y, PU_NU, PU_RHO, PU_D, numerics);
 }
+
+static char *scene_json(int seed)
+{
+    return scene_json_with(seed, "");
+}
+
+/* LIGGGHTS' way of keeping a history until the next rebuild */
+#define HISTORY_REBUILD ", \"history\": \"rebuild\""
 
 /* The engine parallelises forces over slabs only above 4096 grains, so the
  * thread-count check needs a scene that large: a lattice of 4352 grains with
@@ -294,6 +303,20 @@ int main(void)
     CHECK(saver.saved, "no sync point reached (%ld syncs)", saver.syncs);
     if (saver.saved)
         check_restore(scene_json(1), &saver, 1, &a);
+
+    /* numerics.history "rebuild": histories that outlive their contacts until
+     * the next rebuild change the run, and the contract holds all the same */
+    Outcome r1 = run_json(scene_json_with(1, HISTORY_REBUILD), "seed 1, history rebuild", 1, NULL);
+    Saver rsaver = {.target = 3};
+    Outcome r2 =
+        run_json(scene_json_with(1, HISTORY_REBUILD), "seed 1, history rebuild", 2, &rsaver);
+    CHECK(r1.ok && r2.ok, "a history-rebuild run failed");
+    CHECK(r1.hash == r2.hash, "history rebuild: 1 thread %016llx != 2 threads %016llx",
+          (unsigned long long)r1.hash, (unsigned long long)r2.hash);
+    CHECK(r1.hash != a.hash, "history rebuild gave the state of history contact");
+    CHECK(rsaver.saved, "no sync point reached in the history-rebuild run");
+    if (rsaver.saved)
+        check_restore(scene_json_with(1, HISTORY_REBUILD), &rsaver, 1, &r1);
 
     /* above 4096 grains the forces run in parallel slabs */
     printf("lattice of 4352 grains\n");

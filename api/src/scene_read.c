@@ -701,7 +701,7 @@ static int read_numerics(SjCtx *c, const json_t *root, GrScene *s, Given *given)
 {
     static const char *const keys[] = {
         "dt",         "skin",       "max_overlap", "check_dt", "expected_max_speed",
-        "exit_depth", "sync_every", NULL};
+        "exit_depth", "sync_every", "history",     NULL};
     json_t *o = json_object_get(root, "numerics");
     if (!o)
         return 0;
@@ -722,6 +722,21 @@ static int read_numerics(SjCtx *c, const json_t *root, GrScene *s, Given *given)
         n->sync_every = (long)sync;
     if (n->max_overlap > 0.5)
         return sj_fail_at(c, "max_overlap", "'max_overlap' must be in (0, 0.5]");
+    char hist[64];
+    if ((rc = sj_string(c, o, "history", 0, hist, sizeof hist)) < 0)
+        return -1;
+    if (rc == 1) {
+        if (strcmp(hist, gr_history_mode_name(GR_HISTORY_CONTACT)) == 0)
+            n->history = GR_HISTORY_CONTACT;
+        else if (strcmp(hist, gr_history_mode_name(GR_HISTORY_REBUILD)) == 0)
+            n->history = GR_HISTORY_REBUILD;
+        else
+            return sj_fail_at(c, "history",
+                              "unknown history '%s'; use \"contact\" (cleared when a contact "
+                              "ends) or \"rebuild\" (kept until the next neighbour rebuild, "
+                              "as LIGGGHTS)",
+                              hist);
+    }
     sj_pop(c, mark);
     return 0;
 }

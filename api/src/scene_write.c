@@ -233,10 +233,10 @@ json_t *gr_scene_json_object(const GrScene *s)
         &bad);
     const GrNumerics *n = &s->numerics;
     set(doc, "numerics",
-        json_pack("{s:f,s:f,s:f,s:b,s:f,s:f,s:I}", "dt", n->dt, "skin", n->skin, "max_overlap",
+        json_pack("{s:f,s:f,s:f,s:b,s:f,s:f,s:I,s:s}", "dt", n->dt, "skin", n->skin, "max_overlap",
                   n->max_overlap, "check_dt", n->check_dt, "expected_max_speed",
                   n->expected_max_speed, "exit_depth", n->exit_depth, "sync_every",
-                  (json_int_t)n->sync_every),
+                  (json_int_t)n->sync_every, "history", gr_history_mode_name(n->history)),
         &bad);
     if (bad) {
         json_decref(doc);

@@ -13,9 +13,11 @@
  * - The setup evaluation (the forces at t = 0, before the first step) reads
  *   the histories but does not advance them (upd = 0), as LIGGGHTS' setup
  *   does: the spring integrates v_t dt once per step, from the first step on.
- * - A history is cleared the moment its contact ends (LIGGGHTS keeps a
- *   grain-grain history until the next neighbour rebuild, which makes results
- *   depend on the skin; clearing at separation is the physical choice). */
+ * - A history is cleared the moment its contact ends by default (LIGGGHTS
+ *   keeps a grain-grain history until the next neighbour rebuild, which makes
+ *   results depend on the skin; clearing at separation is the physical
+ *   choice). numerics.history "rebuild" keeps LIGGGHTS' way (forces.c,
+ *   neighbour.c); the law itself is the same in both. */
 #ifndef GRANARY_CONTACT_H
 #define GRANARY_CONTACT_H
 

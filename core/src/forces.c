@@ -81,6 +81,9 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
     const double mono_rstar = sim->mono_rstar, mono_mstar = sim->mono_mstar;
     /* the setup evaluation reads the histories without advancing them */
     const int upd = !sim->setup_pass;
+    /* numerics.history "contact": a grain-grain history is cleared when its
+     * contact ends; "rebuild": kept until the next rebuild (neighbour.c) */
+    const uint8_t clear = sim->scene.numerics.history == GR_HISTORY_CONTACT;
     double maxov = 0.0;
     long maxg = -1;
 
@@ -106,13 +109,14 @@ static inline __attribute__((always_inline)) void slab_forces(GrSim *sim, int k,
         cont[nc] = (GrContactRef){i, j, p};
         nc += touch;
         if (rot) {
-            /* The history of a contact that just ended is cleared. Most pairs
-             * are either still in contact or were not last time, so the branch
-             * is predicted well, and a pair's history is only touched when it
-             * is in contact: a byte per pair instead of three doubles. */
+            /* The history of a contact that just ended is cleared (unless
+             * kept until the rebuild). Most pairs are either still in contact
+             * or were not last time, so the branch is predicted well, and a
+             * pair's history is only touched when it is in contact: a byte
+             * per pair instead of three doubles. */
             const uint8_t was = live[p];
             live[p] = (uint8_t)touch;
-            if (__builtin_expect(was & !touch, 0)) {
+            if (__builtin_expect(was & !touch & clear, 0)) {
                 double *xi = &hist[3 * (long)p];
                 xi[0] = xi[1] = xi[2] = 0.0;
             }

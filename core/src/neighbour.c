@@ -95,7 +95,33 @@ static GrStatus collect_carry(GrSim *sim, GrError *err)
         return GR_OK;
     }
     nb->ncarry = 0;
-    if (nb->start && nb->npairs > 0 && sim->rotation) {
+    if (nb->start && nb->npairs > 0 && sim->rotation &&
+        sim->scene.numerics.history == GR_HISTORY_REBUILD) {
+        /* LIGGGHTS' way: a history kept since its contact ended goes only
+         * into a rebuild that finds its grains touching again; the others
+         * are dropped here */
+        long c = 0;
+        const GrV4 *pos = sim->s.pos;
+        int32_t *restrict pi = nb->pi, *restrict jj = nb->j;
+        double *restrict xi = nb->xi;
+        for (long i = 0; i < nb->nlist_grains && i < n; i++) {
+            for (int32_t k = nb->start[i]; k < nb->start[i + 1]; k++) {
+                const double x0 = xi[3 * k], x1 = xi[3 * k + 1], x2 = xi[3 * k + 2];
+                const int32_t jk = jj[k];
+                const GrV4 a = pos[i], b = pos[jk];
+                const double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
+                const double rsum = a.w + b.w;
+                const int touch = dx * dx + dy * dy + dz * dz < rsum * rsum;
+                pi[c] = (int32_t)i;
+                jj[c] = jk;
+                xi[3 * c] = x0;
+                xi[3 * c + 1] = x1;
+                xi[3 * c + 2] = x2;
+                c += touch & ((x0 != 0) | (x1 != 0) | (x2 != 0));
+            }
+        }
+        nb->ncarry = c;
+    } else if (nb->start && nb->npairs > 0 && sim->rotation) {
         long c = 0;
         /* only grains that were in the list when it was built have entries;
          * a pair not live has a zero history (forces.c) */

@@ -30,6 +30,7 @@ void gr_scene_default(GrScene *scene)
     scene->numerics.expected_max_speed = 0.0;
     scene->numerics.exit_depth = 0.0; /* the parser sets d_max when absent */
     scene->numerics.sync_every = 10000;
+    scene->numerics.history = GR_HISTORY_CONTACT;
     scene->outputs.series_interval = 1e-3;
     scene->outputs.field_every = 5000;
     scene->outputs.bin_size = 0.0; /* the parser sets d_max when absent */
@@ -164,6 +165,17 @@ const char *gr_wall_type_name(GrWallType type)
         return "base";
     case GR_WALL_PISTON:
         return "piston";
+    }
+    return "unknown";
+}
+
+const char *gr_history_mode_name(GrHistoryMode mode)
+{
+    switch (mode) {
+    case GR_HISTORY_CONTACT:
+        return "contact";
+    case GR_HISTORY_REBUILD:
+        return "rebuild";
     }
     return "unknown";
 }
@@ -774,6 +786,8 @@ static GrStatus check_outputs_numerics(const GrScene *s, GrError *err)
         return invalid(err, "/numerics/exit_depth", "must be finite and >= 0 (m)");
     if (n->sync_every < 1)
         return invalid(err, "/numerics/sync_every", "must be >= 1 (steps)");
+    if (n->history != GR_HISTORY_CONTACT && n->history != GR_HISTORY_REBUILD)
+        return invalid(err, "/numerics/history", "must be \"contact\" or \"rebuild\"");
     return GR_OK;
 }
 

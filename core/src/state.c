@@ -160,6 +160,8 @@ static void scene_parts(const GrScene *sc, const uint64_t fixed[GR_PART_FIXED], 
     fnv_d(&f, nu->skin);
     fnv_d(&f, nu->exit_depth);
     fnv_i(&f, nu->sync_every);
+    if (nu->history != GR_HISTORY_CONTACT) /* the default adds nothing */
+        fnv_i(&f, nu->history);
     part[GR_PART_NUMERICS] = f.h;
     f.h = 0xcbf29ce484222325ull;
     int upto = stage + (begun ? 1 : 0);
@@ -207,7 +209,7 @@ static int parts_differ(const GrScene *sc, const uint64_t *saved, const uint64_t
 {
     static const char *const what[] = {"the seed or gravity", "the materials or contact laws",
                                        "the grains (fill or listed grains)",
-                                       "the numerics (dt, skin, exit_depth or sync_every)"};
+                                       "the numerics (dt, skin, exit_depth, sync_every or history)"};
     for (int p = 0; p < GR_PART_STAGES; p++)
         if (saved[p] != mine[p]) {
             snprintf(why, len, "%s differ", what[p]);

@@ -132,6 +132,12 @@ typedef struct GrOutputs {
     double beverloo_k;        /* Beverloo constant k */
 } GrOutputs;
 
+/* How long a grain-grain contact keeps its tangential history. */
+typedef enum GrHistoryMode {
+    GR_HISTORY_CONTACT = 0, /* cleared when the contact ends (the physical default) */
+    GR_HISTORY_REBUILD = 1  /* LIGGGHTS 3.8: kept until the next neighbour rebuild */
+} GrHistoryMode;
+
 typedef struct GrNumerics {
     double dt;                 /* s */
     double skin;               /* m, neighbour-list skin */
@@ -142,6 +148,7 @@ typedef struct GrNumerics {
     double expected_max_speed; /* m/s for the dt check; 0 = estimate from the scene */
     double exit_depth;         /* m below the base plane where a grain leaves the scene */
     long sync_every;           /* steps between forced neighbour rebuilds (checkpoint points) */
+    GrHistoryMode history;     /* numerics.history: "contact" (default) or "rebuild" */
 } GrNumerics;
 
 typedef struct GrScene {
@@ -200,6 +207,8 @@ double gr_scene_min_diameter(const GrScene *scene);
 /* Stage type names as in the JSON format ("fill", "settle", ...). */
 const char *gr_stage_type_name(GrStageType type);
 const char *gr_wall_type_name(GrWallType type);
+/* "contact" or "rebuild" (numerics.history); "unknown" out of range. */
+const char *gr_history_mode_name(GrHistoryMode mode);
 
 #ifdef __cplusplus
 }

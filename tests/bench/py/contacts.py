@@ -14,6 +14,11 @@ CASES = {
     # the setup evaluation: touching grains sliding past each other
     "slide": ("contact_slide.in", "contact-slide.json"),
     "slidewall": ("contact_slide.in", "contact-slidewall.json"),
+    # histories between contacts: kept until the rebuild (LIGGGHTS' default,
+    # Granary's numerics.history "rebuild"), dropped when a contact ends
+    # (LIGGGHTS rebuilding at every step, Granary's default "contact")
+    "graze": ("contact_graze.in", "contact-graze.json"),
+    "grazeclear": ("contact_graze.in", "contact-grazeclear.json"),
 }
 
 MU, E, R = 0.5, 0.95, 0.0005
@@ -26,6 +31,8 @@ def liggghts_vars(case, grains):
         return {"case": case, "vx": repr(float(v[0])), "vdown": repr(-float(v[2]))}
     if case == "slidewall":
         return {"case": case, "wall": 1}
+    if case == "grazeclear":
+        return {"case": case, "check": "no"}
     return {}
 
 
@@ -42,6 +49,10 @@ def outcome(traj, case, grains):
         # only: Granary's file holds no forces, tests/test_physics_tangential_history.c
         # checks its value against this one)
         return {"ft0": float(a[0, 10]) if a[0, 0] == 0 else float("nan")}
+    if case.startswith("graze"):
+        # the lower grain's velocity at the end: where the two ways of keeping
+        # a history differ most
+        return {"vx_end": float(v1[0]), "vz_end": float(v1[2])}
     if case == "pair":
         return {"e_n": abs(v1[0] / v0[0])}
     out = {"e_n": abs(v1[2] / v0[2])}
@@ -63,6 +74,8 @@ def theory(case, grains):
     then e_t = 1 - mu (1 + e)/tan(theta) and R w / v_n = 2.5 mu (1 + e)."""
     if case.startswith("slide"):
         return {"ft0": setup_damping(case == "slidewall", 1e-5, 0.01)}
+    if case.startswith("graze"):
+        return {}
     if not case.startswith("oblique"):
         return {"e_n": E}
     v = grains["velocities"][0]

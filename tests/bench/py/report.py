@@ -258,7 +258,7 @@ def write(out, path):
     w.append("## Single contacts\n")
     w.append("Same scene in both codes, every step dumped: (a) two grains head-on at 1 m/s, (b) "
              "a grain dropping on a plane at 1 m/s under gravity, (c) oblique impacts on a plane "
-             "at 1 m/s, 45 and 80 degrees from the normal, mu = 0.5. Each starts exactly at "
+             "at 1 m/s, 45 and 80 degrees from the normal, mu = 0.5. (a) to (c) start exactly at "
              "touching. Theory: e_n = e (its phase average; one contact of ~10 steps scatters by "
              "about 0.5%), and for gross sliding (80 degrees) e_t = 1 - mu (1+e)/tan(theta), "
              "R w / v_n = 2.5 mu (1+e). (d) Grains already overlapping by 1e-5 m and sliding "
@@ -266,12 +266,17 @@ def write(out, path):
              "the setup evaluation does not advance the tangential history, so the initial "
              "tangential force ft0 is the damping alone, -gamma_t v_t (LIGGGHTS' dump; Granary's "
              "file holds no forces, tests/test_physics_tangential_history.c checks its value). "
-             "Largest differences over all steps: positions in d, "
+             "(e) A grain dropped at 0.02 m/s, 0.01 m/s sideways, on a grain resting on a plane, "
+             "under gravity: it touches, leaves and touches again between neighbour rebuilds; "
+             "graze keeps the history until the next rebuild (LIGGGHTS' default, Granary's "
+             "numerics.history rebuild), grazeclear drops it when the contact ends (LIGGGHTS "
+             "rebuilding its list at every step, Granary's default); vx_end, vz_end: the lower "
+             "grain at the end. Largest differences over all steps: positions in d, "
              "velocities and R w relative to the impact speed.\n")
     w.append("| case | quantity | theory | LIGGGHTS | Granary |")
     w.append("|---|---|---|---|---|")
     for case, r in C.items():
-        for q in ("e_n", "e_t", "spin", "ft0"):
+        for q in ("e_n", "e_t", "spin", "ft0", "vx_end", "vz_end"):
             fq = "%.4f" if q in ("e_n", "e_t", "spin") else "%.6g"
             if q in r.get("liggghts", {}):
                 w.append("| %s | %s | %s | %s | %s |" % (case, q, f(r["theory"].get(q), fq),
