@@ -31,7 +31,12 @@ static const char usage[] =
     "  --checkpoint-s S     wall seconds between checkpoints (default 300)\n"
     "  --progress-s S       wall seconds between progress writes to the db (default 2)\n"
     "  --http-threads N     HTTP worker threads (default 16)\n"
-    "  --per-ip N           connections per client address (default 64)\n";
+    "  --per-ip N           connections per client address (default 64; 503 beyond)\n"
+    "  --max-connections N  connections in total (default 1000; 503 beyond)\n"
+    "  --header-timeout S   seconds for a request's line and headers (default 15)\n"
+    "  --body-timeout S     seconds for a request's body after its headers (default 120)\n"
+    "  --public-name NAMES  host[:port] names clients use for this server, comma-separated\n"
+    "                       (GRANARY_PUBLIC_NAME; the loopback names are always accepted)\n";
 
 static int set_listen(GrdConfig *c, const char *v, char *msg, size_t msglen)
 {
@@ -89,6 +94,34 @@ static int set_double(double *dst, const char *v, double lo, const char *name, c
     return 0;
 }
 
+/* A comma-separated list of host[:port] names: each non-empty, made of the
+ * characters a Host header may hold (letters, digits, '.', '-', '[', ']', ':'). */
+static int set_public_names(GrdConfig *c, const char *v, char *msg, size_t msglen)
+{
+    if (set_str(c->public_names, sizeof c->public_names, v, "--public-name", msg, msglen) != 0) {
+        return -1;
+    }
+    const char *item = v;
+    for (const char *p = v;; p++) {
+        if (*p == ',' || *p == '\0') {
+            if (p == item) {
+                snprintf(msg, msglen, "--public-name: empty name in '%s'", v);
+                return -1;
+            }
+            if (*p == '\0') {
+                break;
+            }
+            item = p + 1;
+        } else if (!((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') ||
+                     (*p >= '0' && *p <= '9') || strchr(".-[]:", *p))) {
+            snprintf(msg, msglen, "--public-name: '%c' cannot be part of a host name ('%s')", *p,
+                     v);
+            return -1;
+        }
+    }
+    return 0;
+}
+
 /* One setting by its flag name (without "--"). */
 static int apply(GrdConfig *c, const char *name, const char *v, char *msg, size_t msglen)
 {
@@ -129,6 +162,15 @@ static int apply(GrdConfig *c, const char *name, const char *v, char *msg, size_
     } else if (strcmp(name, "per-ip") == 0) {
         rc = set_long(&l, v, 1, 100000, "--per-ip", msg, msglen);
         c->per_ip_limit = (int)l;
+    } else if (strcmp(name, "max-connections") == 0) {
+        rc = set_long(&l, v, 1, 100000, "--max-connections", msg, msglen);
+        c->max_connections = (int)l;
+    } else if (strcmp(name, "header-timeout") == 0) {
+        return set_double(&c->header_timeout_s, v, 0.5, "--header-timeout", msg, msglen);
+    } else if (strcmp(name, "body-timeout") == 0) {
+        return set_double(&c->body_timeout_s, v, 0.5, "--body-timeout", msg, msglen);
+    } else if (strcmp(name, "public-name") == 0) {
+        return set_public_names(c, v, msg, msglen);
     } else {
         snprintf(msg, msglen, "unknown option --%s (see --help)", name);
         return -1;
@@ -152,13 +194,20 @@ int grd_config_load(GrdConfig *c, int argc, char **argv, char *msg, size_t msgle
     c->progress_db_s = 2;
     c->http_threads = 16;
     c->per_ip_limit = 64;
+    c->max_connections = 1000;
     c->connection_timeout_s = 60;
+    c->header_timeout_s = 15;
+    c->body_timeout_s = 120;
 
     static const struct {
         const char *env, *flag;
-    } envs[] = {{"GRANARY_LISTEN", "listen"}, {"GRANARY_DATA_DIR", "data-dir"},
-                {"GRANARY_JOBS", "jobs"},     {"GRANARY_THREADS", "threads"},
-                {"GRANARY_TOKEN", "token"},   {"GRANARY_WEB_DIR", "web-dir"}};
+    } envs[] = {{"GRANARY_LISTEN", "listen"},
+                {"GRANARY_DATA_DIR", "data-dir"},
+                {"GRANARY_JOBS", "jobs"},
+                {"GRANARY_THREADS", "threads"},
+                {"GRANARY_TOKEN", "token"},
+                {"GRANARY_WEB_DIR", "web-dir"},
+                {"GRANARY_PUBLIC_NAME", "public-name"}};
     for (size_t i = 0; i < sizeof envs / sizeof envs[0]; i++) {
         const char *v = getenv(envs[i].env);
         if (v && *v && apply(c, envs[i].flag, v, msg, msglen) != 0) {

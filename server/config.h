@@ -21,7 +21,13 @@ typedef struct GrdConfig {
     double progress_db_s; /* wall seconds between progress writes to the db */
     int http_threads;
     int per_ip_limit;
-    int connection_timeout_s;
+    int max_connections;
+    int connection_timeout_s; /* idle */
+    double header_timeout_s;  /* request line and headers, from the connection or the last answer */
+    double body_timeout_s;    /* a request's body, from its headers */
+    /* Host names (host[:port], comma-separated) this server answers to besides
+     * the loopback names and its listen address: its public name behind a proxy. */
+    char public_names[1024];
 } GrdConfig;
 
 /* Fills c from defaults, then the environment, then argv. Returns 0 to run,

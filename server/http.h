@@ -18,6 +18,7 @@ typedef struct GrdRequest {
     const char *path; /* decoded path, no query */
     const char *body;
     size_t body_len;
+    const char *host; /* the Host the request named, checked to be this server's */
 } GrdRequest;
 
 typedef struct GrdResponse {
@@ -32,6 +33,7 @@ typedef struct GrdResponse {
     char allow[64];
     int retry_after; /* seconds, 0 = none */
     int fd;          /* >= 0: send this file (len bytes) instead of body */
+    int close;       /* 1: Connection: close */
 } GrdResponse;
 
 /* A query argument or NULL. */

@@ -15,6 +15,8 @@ import scenes
 def raw(d, method, path, body=None, headers=None):
     c = http.client.HTTPConnection("127.0.0.1", d.port, timeout=30)
     c.putrequest(method, path, skip_accept_encoding=True)
+    if body is not None and "Content-Type" not in (headers or {}):
+        c.putheader("Content-Type", "application/json")
     for k, v in (headers or {}).items():
         c.putheader(k, v)
     if body is not None and "Transfer-Encoding" not in (headers or {}):
@@ -94,8 +96,19 @@ try:
     expect(d, "POST", P, 400, "60 levels deep", deep, pointer="#")
     deeper = b"[" * 200000 + b"]" * 200000
     expect(d, "POST", P, 400, "200000 levels deep", deeper, pointer="#")
-    big = b'{"inputs": {"scene": {"name": "' + b"x" * (9 << 20) + b'"}}}'
-    expect(d, "POST", P, 413, "9 MiB body", big)
+    # A declared 9 MiB body is refused from its Content-Length, before it is sent.
+    s = socket.create_connection(("127.0.0.1", d.port), timeout=30)
+    s.sendall(b"POST %s HTTP/1.1\r\nHost: 127.0.0.1:%d\r\nContent-Type: application/json\r\n"
+              b"Content-Length: %d\r\n\r\n" % (P.encode(), d.port, 9 << 20))
+    answer = b""
+    while True:
+        got = s.recv(65536)
+        if not got:
+            break
+        answer += got
+    s.close()
+    grd.check(answer.startswith(b"HTTP/1.1 413") and b"application/problem+json" in answer,
+              f"9 MiB declared body -> {answer[:12]!r} (want 413 problem+json)")
     # Chunked upload: no Content-Length, the cap applies while reading.
     c = http.client.HTTPConnection("127.0.0.1", d.port, timeout=30)
     c.putrequest("POST", P)
@@ -144,7 +157,8 @@ try:
 
     # A half-open connection must not pin a worker: another request still works.
     s = socket.create_connection(("127.0.0.1", d.port))
-    s.sendall(b"POST " + P.encode() + b" HTTP/1.1\r\nHost: x\r\nContent-Length: 100\r\n\r\n{")
+    s.sendall(b"POST " + P.encode() + b" HTTP/1.1\r\nHost: 127.0.0.1:%d\r\n"
+              b"Content-Type: application/json\r\nContent-Length: 100\r\n\r\n{" % d.port)
     grd.check(d.get("/health").status == 200, "serving while a client stalls mid-body")
     s.close()
 

@@ -47,9 +47,10 @@ try:
         st, h, body = get(d, bad)
         grd.check(st == 404 and h["Content-Type"] == "application/problem+json",
                   f"{bad} -> {st}")
-    # libmicrohttpd decodes %00 into a string end: the file before it, never more.
+    # libmicrohttpd decodes %00 into a string end: the raw path is refused first.
     st, h, body = get(d, "/assets/app.js%00.html")
-    grd.check(st == 404 or body == js, f"/assets/app.js%00.html -> {st}, inside the web dir")
+    grd.check(st == 400 and h["Content-Type"] == "application/problem+json",
+              f"/assets/app.js%00.html -> {st} (want 400)")
 finally:
     grd.check(d.stop() == 0, "daemon exits 0 on SIGTERM")
     d.cleanup()
