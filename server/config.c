@@ -23,6 +23,10 @@ static const char usage[] =
     "  --jobs N             concurrent jobs (GRANARY_JOBS, default 1)\n"
     "  --threads T          threads per job (GRANARY_THREADS, default: OpenMP's)\n"
     "  --token TOKEN        bearer token (GRANARY_TOKEN); required beyond loopback\n"
+    "                       (argv is visible in ps: prefer the environment or a file)\n"
+    "  --token-file FILE    a file whose first line is the token (GRANARY_TOKEN_FILE)\n"
+    "  --tokens-file FILE   several tokens, one 'name token [admin]' a line; each job\n"
+    "                       belongs to the name that submitted it (GRANARY_TOKENS_FILE)\n"
     "  --web-dir DIR        dashboard files served at /\n"
     "  --max-body BYTES     request body limit (default 8388608)\n"
     "  --max-grains N       grains per scene (default 500000)\n"
@@ -122,6 +126,149 @@ static int set_public_names(GrdConfig *c, const char *v, char *msg, size_t msgle
     return 0;
 }
 
+/* A token: non-empty, printable, no white space (a header value cannot end in
+ * it, and a token of spaces is no secret). */
+static int check_token(const char *t, const char *where, char *msg, size_t msglen)
+{
+    if (!*t) {
+        snprintf(msg, msglen, "%s: the token is empty", where);
+        return -1;
+    }
+    for (const char *p = t; *p; p++) {
+        if ((unsigned char)*p <= ' ' || (unsigned char)*p == 0x7f) {
+            snprintf(msg, msglen, "%s: the token holds white space or a control character", where);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static int valid_name(const char *n)
+{
+    size_t len = strlen(n);
+    if (len == 0 || len > GRD_NAME_LEN) {
+        return 0;
+    }
+    for (const char *p = n; *p; p++) {
+        if (!((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') || (*p >= '0' && *p <= '9') ||
+              *p == '.' || *p == '_' || *p == '-')) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static int add_token(GrdConfig *c, const char *name, const char *token, int admin,
+                     const char *where, char *msg, size_t msglen)
+{
+    if (check_token(token, where, msg, msglen) != 0) {
+        return -1;
+    }
+    if (!valid_name(name)) {
+        snprintf(msg, msglen, "%s: '%.80s' is not a name (1 to %d of A-Z a-z 0-9 . _ -)", where,
+                 name, GRD_NAME_LEN);
+        return -1;
+    }
+    if (strlen(token) >= GRD_TOKEN_LEN) {
+        snprintf(msg, msglen, "%s: the token is longer than %d characters", where,
+                 GRD_TOKEN_LEN - 1);
+        return -1;
+    }
+    for (int i = 0; i < c->ntokens; i++) {
+        if (strcmp(c->tokens[i].name, name) == 0 || strcmp(c->tokens[i].token, token) == 0) {
+            snprintf(msg, msglen, "%s: the name '%s' or its token is given twice", where, name);
+            return -1;
+        }
+    }
+    if (c->ntokens == GRD_MAX_TOKENS) {
+        snprintf(msg, msglen, "%s: more than %d tokens", where, GRD_MAX_TOKENS);
+        return -1;
+    }
+    GrdToken *t = &c->tokens[c->ntokens++];
+    snprintf(t->name, sizeof t->name, "%s", name);
+    snprintf(t->token, sizeof t->token, "%s", token);
+    t->admin = admin;
+    return 0;
+}
+
+/* Reads a whole small file (at most cap - 1 bytes) into buf. */
+static int read_small_file(const char *path, char *buf, size_t cap, const char *flag, char *msg,
+                           size_t msglen)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        snprintf(msg, msglen, "%s: cannot open %s", flag, path);
+        return -1;
+    }
+    size_t n = fread(buf, 1, cap - 1, f);
+    int more = fgetc(f) != EOF;
+    fclose(f);
+    if (more) {
+        snprintf(msg, msglen, "%s: %s is larger than %zu bytes", flag, path, cap - 1);
+        return -1;
+    }
+    buf[n] = '\0';
+    return 0;
+}
+
+/* The tokens from --token, --token-file and --tokens-file. The single token
+ * (either of the first two) is named "admin" and sees every job. */
+static int resolve_tokens(GrdConfig *c, char *msg, size_t msglen)
+{
+    c->ntokens = 0;
+    if (c->token[0] && c->token_file[0]) {
+        snprintf(msg, msglen, "--token and --token-file: give one of them");
+        return -1;
+    }
+    if (c->token_file[0]) {
+        char buf[GRD_TOKEN_LEN + 8];
+        if (read_small_file(c->token_file, buf, sizeof buf, "--token-file", msg, msglen) != 0) {
+            return -1;
+        }
+        buf[strcspn(buf, "\r\n")] = '\0';
+        if (add_token(c, "admin", buf, 1, "--token-file", msg, msglen) != 0) {
+            return -1;
+        }
+    } else if (c->token_set) {
+        if (add_token(c, "admin", c->token, 1, "--token", msg, msglen) != 0) {
+            return -1;
+        }
+    }
+    if (c->tokens_file[0]) {
+        static char buf[64 * 1024];
+        if (read_small_file(c->tokens_file, buf, sizeof buf, "--tokens-file", msg, msglen) != 0) {
+            return -1;
+        }
+        int line = 0;
+        char *save = NULL;
+        for (char *l = strtok_r(buf, "\n", &save); l; l = strtok_r(NULL, "\n", &save)) {
+            line++;
+            char where[96], *fs = NULL;
+            snprintf(where, sizeof where, "--tokens-file line %d", line);
+            l[strcspn(l, "\r#")] = '\0';
+            char *name = strtok_r(l, " \t", &fs);
+            if (!name) {
+                continue; /* blank or comment */
+            }
+            char *token = strtok_r(NULL, " \t", &fs);
+            char *role = strtok_r(NULL, " \t", &fs);
+            char *extra = strtok_r(NULL, " \t", &fs);
+            if (!token || extra || (role && strcmp(role, "admin") != 0)) {
+                snprintf(msg, msglen, "%s: expected 'name token' or 'name token admin'", where);
+                return -1;
+            }
+            if (add_token(c, name, token, role != NULL, where, msg, msglen) != 0) {
+                return -1;
+            }
+        }
+        if (c->ntokens == 0) {
+            snprintf(msg, msglen, "--tokens-file: %s holds no token", c->tokens_file);
+            return -1;
+        }
+    }
+    return 0;
+}
+
 /* One setting by its flag name (without "--"). */
 static int apply(GrdConfig *c, const char *name, const char *v, char *msg, size_t msglen)
 {
@@ -136,7 +283,12 @@ static int apply(GrdConfig *c, const char *name, const char *v, char *msg, size_
     } else if (strcmp(name, "web-dir") == 0) {
         return set_str(c->web_dir, sizeof c->web_dir, v, "--web-dir", msg, msglen);
     } else if (strcmp(name, "token") == 0) {
+        c->token_set = 1;
         return set_str(c->token, sizeof c->token, v, "--token", msg, msglen);
+    } else if (strcmp(name, "token-file") == 0) {
+        return set_str(c->token_file, sizeof c->token_file, v, "--token-file", msg, msglen);
+    } else if (strcmp(name, "tokens-file") == 0) {
+        return set_str(c->tokens_file, sizeof c->tokens_file, v, "--tokens-file", msg, msglen);
     } else if (strcmp(name, "jobs") == 0) {
         rc = set_long(&l, v, 1, 256, "--jobs", msg, msglen);
         c->jobs = (int)l;
@@ -247,8 +399,12 @@ int grd_config_load(GrdConfig *c, int argc, char **argv, char *msg, size_t msgle
         if (apply(c, name, v, msg, msglen) != 0) {
             return -1;
         }
+        c->token_argv |= strcmp(name, "token") == 0;
     }
-    if (!grd_config_is_loopback(c) && c->token[0] == '\0') {
+    if (resolve_tokens(c, msg, msglen) != 0) {
+        return -1;
+    }
+    if (!grd_config_is_loopback(c) && c->ntokens == 0) {
         snprintf(msg, msglen,
                  "refusing to listen on %s without a token: set --token or GRANARY_TOKEN",
                  c->listen_host);

@@ -4,15 +4,28 @@
 
 #include <stddef.h>
 
+/* One bearer token and the name its jobs are owned by. */
+enum { GRD_MAX_TOKENS = 64, GRD_TOKEN_LEN = 256, GRD_NAME_LEN = 64 };
+typedef struct GrdToken {
+    char name[GRD_NAME_LEN + 1];
+    char token[GRD_TOKEN_LEN];
+    int admin; /* reads and dismisses every job */
+} GrdToken;
+
 typedef struct GrdConfig {
     char listen_host[64]; /* numeric IPv4 address */
     int port;             /* 0 = pick a free one */
     char port_file[1024]; /* "" = none */
     char data_dir[1024];
     char web_dir[1024];
-    int jobs;        /* concurrent jobs */
-    int threads;     /* OpenMP threads per job, 0 = default */
-    char token[256]; /* bearer token, "" = none */
+    int jobs;                        /* concurrent jobs */
+    int threads;                     /* OpenMP threads per job, 0 = default */
+    char token[GRD_TOKEN_LEN];       /* the single --token (name "admin"), "" = none */
+    int token_set, token_argv;       /* --token given (even empty); given on the command line */
+    char token_file[1024];           /* a file holding that token */
+    char tokens_file[1024];          /* "name token [admin]" lines */
+    GrdToken tokens[GRD_MAX_TOKENS]; /* all of them, resolved at load */
+    int ntokens;
     size_t max_body; /* bytes of a request body */
     long max_grains;
     long max_steps;

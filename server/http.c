@@ -44,6 +44,7 @@ typedef struct ConnState {
     int answered;         /* a response was queued in the first call */
     char bad_uri[200];    /* why the raw URI is refused, "" when fine */
     char bad_pointer[96]; /* its JSON pointer */
+    int token;            /* index in cfg.tokens, -1 none */
 } ConnState;
 
 const char *grd_query(const GrdRequest *rq, const char *key)
@@ -114,21 +115,36 @@ static int is_api_path(const char *p)
            strcmp(p, "/jobs") == 0 || strncmp(p, "/jobs/", 6) == 0;
 }
 
-static int token_ok(const GrdRequest *rq)
+/* The index of the token the request carries ("Authorization: Bearer T", the
+ * scheme in any case), or -1. Every token is compared in full, so the time
+ * does not tell how much of which token matched. */
+static int token_index(const GrdRequest *rq)
 {
-    const char *want = rq->app->cfg.token;
     const char *auth = grd_header(rq, MHD_HTTP_HEADER_AUTHORIZATION);
-    if (!auth || strncmp(auth, "Bearer ", 7) != 0) {
-        return 0;
+    if (!auth || strncasecmp(auth, "Bearer ", 7) != 0) {
+        return -1;
     }
     const char *got = auth + 7;
-    size_t wl = strlen(want), gl = strlen(got);
-    /* Constant time in the token's length: no early exit on the first mismatch. */
-    unsigned diff = (unsigned)(wl ^ gl);
-    for (size_t i = 0; i < wl; i++) {
-        diff |= (unsigned)(want[i] ^ (i < gl ? got[i] : 0));
+    while (*got == ' ') {
+        got++;
     }
-    return diff == 0;
+    size_t gl = strlen(got);
+    int found = -1;
+    for (int t = 0; t < rq->app->cfg.ntokens; t++) {
+        const char *want = rq->app->cfg.tokens[t].token;
+        size_t wl = strlen(want);
+        unsigned diff = (unsigned)(wl ^ gl);
+        for (size_t i = 0; i < wl; i++) {
+            diff |= (unsigned)(want[i] ^ (i < gl ? got[i] : 0));
+        }
+        found = diff == 0 ? t : found;
+    }
+    return found;
+}
+
+int grd_may_access(const GrdRequest *rq, const char *owner)
+{
+    return rq->admin || strcmp(owner, rq->user) == 0;
 }
 
 /* 1 when the client asked for HTML (a browser opening "/"). */
@@ -364,7 +380,7 @@ static GrdConn *conn_of(struct MHD_Connection *c)
 }
 
 /* The checks made before a body is read; 1 when they answered (rs filled). */
-static int precheck(const GrdRequest *rq, const char *version, const ConnState *st, GrdResponse *rs)
+static int precheck(const GrdRequest *rq, const char *version, ConnState *st, GrdResponse *rs)
 {
     const GrdConfig *cfg = &rq->app->cfg;
     enum GrdConnRefusal why = grd_conn_refused(conn_of(rq->conn));
@@ -413,7 +429,8 @@ static int precheck(const GrdRequest *rq, const char *version, const ConnState *
         return 1;
     }
     int html_root = safe && strcmp(rq->path, "/") == 0 && wants_html(rq) && cfg->web_dir[0];
-    if (cfg->token[0] && is_api_path(rq->path) && !html_root && !token_ok(rq)) {
+    st->token = token_index(rq);
+    if (cfg->ntokens > 0 && is_api_path(rq->path) && !html_root && st->token < 0) {
         grd_problem(rs, rq, 401, "unauthorized", "Unauthorized", NULL,
                     "this server needs 'Authorization: Bearer <token>'");
         return 1;
@@ -527,8 +544,11 @@ static void *on_uri(void *cls, const char *uri, struct MHD_Connection *c)
     (void)cls;
     (void)c;
     ConnState *st = calloc(1, sizeof *st);
-    if (st && uri) {
-        check_raw_uri(uri, st);
+    if (st) {
+        st->token = -1;
+        if (uri) {
+            check_raw_uri(uri, st);
+        }
     }
     return st;
 }
@@ -565,7 +585,10 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
                      .path = url,
                      .body = st->buf ? st->buf : "",
                      .body_len = st->len,
-                     .host = MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_HOST)};
+                     .host = MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_HOST),
+                     .user = st->token >= 0 ? app->cfg.tokens[st->token].name : "",
+                     .admin = app->cfg.ntokens == 0 ||
+                              (st->token >= 0 && app->cfg.tokens[st->token].admin)};
     GrdResponse rs;
     memset(&rs, 0, sizeof rs);
     rs.fd = -1;

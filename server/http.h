@@ -19,7 +19,12 @@ typedef struct GrdRequest {
     const char *body;
     size_t body_len;
     const char *host; /* the Host the request named, checked to be this server's */
+    const char *user; /* the token's name ("" when the server has no tokens) */
+    int admin;        /* reads and dismisses every job (always 1 without tokens) */
 } GrdRequest;
+
+/* 1 when the request may see the job owned by owner. */
+int grd_may_access(const GrdRequest *rq, const char *owner);
 
 typedef struct GrdResponse {
     int status;

@@ -65,12 +65,18 @@ int main(int argc, char **argv)
 {
     static GrdApp app;
     char msg[1024] = "";
+    /* Scenes and results are the users' data: files 0600, folders 0700. */
+    umask(077);
     int rc = grd_config_load(&app.cfg, argc, argv, msg, sizeof msg);
     if (rc != 0) {
         if (rc < 0) {
             fprintf(stderr, "granaryd: %s\n", msg);
         }
         return rc < 0 ? 2 : 0;
+    }
+    if (app.cfg.token_argv) {
+        fprintf(stderr, "granaryd: warning: a token given with --token is visible to every "
+                        "user of this machine (ps); prefer GRANARY_TOKEN or --token-file\n");
     }
     int web_from_user = getenv("GRANARY_WEB_DIR") != NULL;
     for (int i = 1; i < argc; i++) {
@@ -87,7 +93,14 @@ int main(int argc, char **argv)
         fprintf(stderr, "granaryd: cannot create the data directory %s\n", app.cfg.data_dir);
         return 1;
     }
+    /* A data directory made by an older daemon may be open to others. */
+    if (chmod(app.cfg.data_dir, 0700) != 0 || chmod(jobs_dir, 0700) != 0) {
+        fprintf(stderr, "granaryd: warning: cannot make %s private (0700)\n", app.cfg.data_dir);
+    }
     app.store = grd_store_open(db, msg, sizeof msg);
+    if (app.store && chmod(db, 0600) != 0) {
+        fprintf(stderr, "granaryd: warning: cannot make the database private (0600)\n");
+    }
     if (!app.store) {
         fprintf(stderr, "granaryd: %s\n", msg);
         return 1;

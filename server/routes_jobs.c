@@ -41,8 +41,8 @@ static void list_jobs(const GrdRequest *rq, GrdResponse *rs)
     GrdJob *jobs = NULL;
     int n = 0;
     long total = 0;
-    if (grd_store_list(rq->app->store, status ? status : "", limit, offset, &jobs, &n, &total) !=
-        0) {
+    if (grd_store_list(rq->app->store, status ? status : "", rq->admin ? NULL : rq->user, limit,
+                       offset, &jobs, &n, &total) != 0) {
         grd_jobs_free(jobs, n);
         grd_problem(rs, rq, 503, "store-unavailable", "Service Unavailable", NULL,
                     "the job database cannot be read");
@@ -101,6 +101,10 @@ int grd_load_job(const GrdRequest *rq, GrdResponse *rs, const char *id, GrdJob *
         grd_problem(rs, rq, 503, "store-unavailable", "Service Unavailable", NULL,
                     "the job database cannot be read");
         return 0;
+    }
+    if (found == 1 && !grd_may_access(rq, job->owner)) {
+        grd_job_free(job); /* another name's job: as if it did not exist */
+        found = 0;
     }
     if (found == 0) {
         grd_problem(rs, rq, 404, "no-such-job", "No such job", NULL, "there is no job %s", id);

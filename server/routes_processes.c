@@ -216,6 +216,7 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
     job.overweight = NAN;
     job.priority = prio;
     job.checkpoint_step = -1;
+    snprintf(job.owner, sizeof job.owner, "%s", rq->user);
     snprintf(job.process, sizeof job.process, "%s", processes[pi].id);
     char *text = json_dumps(scene, JSON_COMPACT | JSON_REAL_PRECISION(17));
     GrError err;

@@ -1,10 +1,13 @@
 /* The dashboard's static files from cfg.web_dir. A path is served only when
  * every segment is made of [A-Za-z0-9._-] and none starts with a dot, so no
- * request can climb out of the directory or reach hidden files. Pre-compressed
+ * request can climb out of the directory or reach hidden files, and only when
+ * the file, its symbolic links resolved, still lies inside the directory (a
+ * link within it is followed, one leading out is not). Pre-compressed
  * "<file>.gz" siblings are sent to clients that accept gzip. */
 #include <fcntl.h>
 #include <limits.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -59,8 +62,21 @@ static const char *mime(const char *path)
     return "application/octet-stream";
 }
 
-static int open_regular(const char *path, size_t *size)
+static int inside(const char *dir, const char *path)
 {
+    char rd[PATH_MAX], rf[PATH_MAX];
+    if (!realpath(dir, rd) || !realpath(path, rf)) {
+        return 0;
+    }
+    size_t n = strlen(rd);
+    return strncmp(rf, rd, n) == 0 && rf[n] == '/';
+}
+
+static int open_regular(const char *dir, const char *path, size_t *size)
+{
+    if (!inside(dir, path)) {
+        return -1;
+    }
     int fd = open(path, O_RDONLY | O_CLOEXEC);
     struct stat st;
     if (fd < 0) {
@@ -91,13 +107,13 @@ int grd_route_static(const GrdRequest *rq, GrdResponse *rs)
     const char *acc = grd_header(rq, "Accept-Encoding");
     if (acc && strstr(acc, "gzip")) {
         snprintf(gz, sizeof gz, "%s.gz", file);
-        fd = open_regular(gz, &size);
+        fd = open_regular(dir, gz, &size);
         if (fd >= 0) {
             rs->encoding = "gzip";
         }
     }
     if (fd < 0) {
-        fd = open_regular(file, &size);
+        fd = open_regular(dir, file, &size);
     }
     if (fd < 0) {
         return 0;

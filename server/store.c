@@ -55,7 +55,7 @@ static const char schema[] =
     "id, process, status, priority, seq, created, COALESCE(started,''), COALESCE(finished,''),"    \
     " updated, message, error, scene, overweights, COALESCE(parent,''), overweight,"               \
     " checkpoint_step, stage, stage_index, nstages, step, sim_time, grains, grains_in_silo,"       \
-    " psps, eta_s, progress, version"
+    " psps, eta_s, progress, version, owner"
 
 static void copy_text(char *dst, size_t cap, sqlite3_stmt *st, int col)
 {
@@ -100,6 +100,7 @@ static void row_to_job(sqlite3_stmt *st, GrdJob *j)
     j->live.eta_s = sqlite3_column_double(st, 24);
     j->live.progress = sqlite3_column_double(st, 25);
     j->version = (long)sqlite3_column_int64(st, 26);
+    copy_text(j->owner, sizeof j->owner, st, 27);
 }
 
 void grd_job_free(GrdJob *job)
@@ -140,6 +141,39 @@ static int open_conn(const char *path, sqlite3 **db, char *msg, size_t msglen)
     return 0;
 }
 
+static int exec(sqlite3 *db, const char *sql);
+
+/* Columns added after the first schema: an older database gets them with
+ * their defaults when it is opened (ALTER TABLE ... ADD COLUMN). */
+static const struct {
+    const char *name, *decl;
+} added_columns[] = {
+    {"owner", "owner TEXT NOT NULL DEFAULT ''"},
+};
+
+static int migrate(sqlite3 *db)
+{
+    for (size_t i = 0; i < sizeof added_columns / sizeof added_columns[0]; i++) {
+        sqlite3_stmt *st = NULL;
+        int have = 0;
+        if (sqlite3_prepare_v2(db, "SELECT 1 FROM pragma_table_info('jobs') WHERE name = ?1", -1,
+                               &st, NULL) != SQLITE_OK) {
+            return -1;
+        }
+        sqlite3_bind_text(st, 1, added_columns[i].name, -1, SQLITE_STATIC);
+        have = sqlite3_step(st) == SQLITE_ROW;
+        sqlite3_finalize(st);
+        if (!have) {
+            char sql[256];
+            snprintf(sql, sizeof sql, "ALTER TABLE jobs ADD COLUMN %s", added_columns[i].decl);
+            if (exec(db, sql) != 0) {
+                return -1;
+            }
+        }
+    }
+    return 0;
+}
+
 static int exec(sqlite3 *db, const char *sql)
 {
     char *e = NULL;
@@ -169,6 +203,12 @@ GrdStore *grd_store_open(const char *path, char *msg, size_t msglen)
     if (sqlite3_exec(s->w, schema, NULL, NULL, &e) != SQLITE_OK) {
         snprintf(msg, msglen, "cannot create the schema in %s: %s", path, e ? e : "?");
         sqlite3_free(e);
+        grd_store_close(s);
+        return NULL;
+    }
+    if (migrate(s->w) != 0) {
+        snprintf(msg, msglen, "cannot bring the schema of %s up to date: %s", path,
+                 sqlite3_errmsg(s->w));
         grd_store_close(s);
         return NULL;
     }
@@ -220,7 +260,8 @@ static int insert_locked(GrdStore *s, GrdJob *job)
 {
     static const char sql[] =
         "INSERT INTO jobs(id, process, status, priority, created, updated, scene, overweights,"
-        " parent, overweight) VALUES(?1, ?2, 'accepted', ?3, ?4, ?4, ?5, ?6, ?7, ?8)";
+        " parent, overweight, owner) VALUES(?1, ?2, 'accepted', ?3, ?4, ?4, ?5, ?6, ?7, ?8,"
+        " COALESCE(NULLIF(?9, ''), (SELECT owner FROM jobs WHERE id = ?7), ''))";
     sqlite3_stmt *st = NULL;
     grd_rfc3339_now(job->created, sizeof job->created);
     strcpy(job->updated, job->created);
@@ -241,6 +282,7 @@ static int insert_locked(GrdStore *s, GrdJob *job)
     } else {
         sqlite3_bind_double(st, 8, job->overweight);
     }
+    sqlite3_bind_text(st, 9, job->owner, -1, SQLITE_TRANSIENT);
     int rc = sqlite3_step(st);
     if (rc != SQLITE_DONE) {
         fprintf(stderr, "granaryd: sqlite insert: %s\n", sqlite3_errmsg(s->w));
@@ -364,8 +406,8 @@ static int collect(sqlite3_stmt *st, GrdJob **jobs, int *n)
     return rc == SQLITE_DONE ? 0 : -1;
 }
 
-int grd_store_list(GrdStore *s, const char *status, long limit, long offset, GrdJob **jobs, int *n,
-                   long *total)
+int grd_store_list(GrdStore *s, const char *status, const char *owner, long limit, long offset,
+                   GrdJob **jobs, int *n, long *total)
 {
     sqlite3_stmt *st = NULL, *ct = NULL;
     int rc = -1;
@@ -374,14 +416,20 @@ int grd_store_list(GrdStore *s, const char *status, long limit, long offset, Grd
     pthread_mutex_lock(&s->rlock);
     if (sqlite3_prepare_v2(s->r,
                            "SELECT " JOB_COLUMNS " FROM jobs WHERE (?1 = '' OR status = ?1)"
-                           " ORDER BY seq DESC LIMIT ?2 OFFSET ?3",
+                           " AND (?4 IS NULL OR owner = ?4) ORDER BY seq DESC LIMIT ?2 OFFSET ?3",
                            -1, &st, NULL) == SQLITE_OK &&
-        sqlite3_prepare_v2(s->r, "SELECT count(*) FROM jobs WHERE (?1 = '' OR status = ?1)", -1,
-                           &ct, NULL) == SQLITE_OK) {
+        sqlite3_prepare_v2(s->r,
+                           "SELECT count(*) FROM jobs WHERE (?1 = '' OR status = ?1)"
+                           " AND (?2 IS NULL OR owner = ?2)",
+                           -1, &ct, NULL) == SQLITE_OK) {
         sqlite3_bind_text(st, 1, status, -1, SQLITE_TRANSIENT);
         sqlite3_bind_int64(st, 2, limit);
         sqlite3_bind_int64(st, 3, offset);
         sqlite3_bind_text(ct, 1, status, -1, SQLITE_TRANSIENT);
+        if (owner) {
+            sqlite3_bind_text(st, 4, owner, -1, SQLITE_TRANSIENT);
+            sqlite3_bind_text(ct, 2, owner, -1, SQLITE_TRANSIENT);
+        }
         if (sqlite3_step(ct) == SQLITE_ROW) {
             *total = (long)sqlite3_column_int64(ct, 0);
             rc = collect(st, jobs, n);

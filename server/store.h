@@ -36,7 +36,8 @@ typedef struct GrdJob {
     double overweight;           /* sweep child: its W/W_D; NaN otherwise */
     long checkpoint_step;        /* -1: none */
     GrdProgress live;
-    long version; /* bumped by every change of the row */
+    long version;   /* bumped by every change of the row */
+    char owner[65]; /* the token name that submitted it ("" without tokens) */
 } GrdJob;
 
 void grd_job_free(GrdJob *job);
@@ -46,7 +47,8 @@ GrdStore *grd_store_open(const char *path, char *msg, size_t msglen);
 void grd_store_close(GrdStore *s);
 
 /* Inserts an accepted job (id, process, priority, scene, overweights, parent,
- * overweight are read from job; created/updated set here). 0 on success. */
+ * overweight, owner are read from job; a child without an owner gets its
+ * parent's; created/updated set here). 0 on success. */
 int grd_store_insert(GrdStore *s, GrdJob *job);
 /* Inserts the children of a sweep and marks the parent successful, in one transaction. */
 int grd_store_finish_sweep(GrdStore *s, const char *parent_id, GrdJob *children, int n,
@@ -54,9 +56,10 @@ int grd_store_finish_sweep(GrdStore *s, const char *parent_id, GrdJob *children,
 
 /* 1 found (job filled, free with grd_job_free), 0 not found, -1 error. */
 int grd_store_get(GrdStore *s, const char *id, GrdJob *job);
-/* Jobs by status ("" = all), newest first. *jobs malloc'd array of *n jobs. */
-int grd_store_list(GrdStore *s, const char *status, long limit, long offset, GrdJob **jobs, int *n,
-                   long *total);
+/* Jobs by status ("" = all) and owner (NULL = anyone's), newest first. *jobs
+ * malloc'd array of *n jobs. */
+int grd_store_list(GrdStore *s, const char *status, const char *owner, long limit, long offset,
+                   GrdJob **jobs, int *n, long *total);
 /* Children of a sweep parent in overweight order. */
 int grd_store_children(GrdStore *s, const char *parent, GrdJob **jobs, int *n);
 void grd_jobs_free(GrdJob *jobs, int n);

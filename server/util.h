@@ -21,7 +21,7 @@ int grd_id_valid(const char *s);
  * success, -1 when the path does not fit. */
 int grd_job_path(char *out, size_t len, const char *data_dir, const char *id, const char *leaf);
 
-/* mkdir -p; returns 0 on success. */
+/* mkdir -p (new folders 0700); returns 0 on success. */
 int grd_mkdirs(const char *path);
 /* Removes a job directory and the plain files in it (no recursion beyond one level). */
 int grd_remove_dir(const char *path);

@@ -15,6 +15,11 @@ js = b"console.log('granary');\n" * 50
 open(os.path.join(web, "assets", "app.js"), "wb").write(js)
 open(os.path.join(web, "assets", "app.js.gz"), "wb").write(gzip.compress(js))
 open(os.path.join(web, ".secret"), "w").write("no")
+outside = tempfile.mkdtemp(prefix="granary-outside-")
+open(os.path.join(outside, "secret.txt"), "w").write("outside the web dir")
+os.symlink(os.path.join(outside, "secret.txt"), os.path.join(web, "leak.txt"))
+os.symlink(outside, os.path.join(web, "leakdir"))
+os.symlink(os.path.join(web, "assets", "app.js"), os.path.join(web, "alias.js"))
 
 
 def get(d, path, headers=None):
@@ -47,6 +52,12 @@ try:
         st, h, body = get(d, bad)
         grd.check(st == 404 and h["Content-Type"] == "application/problem+json",
                   f"{bad} -> {st}")
+    # Symbolic links: one leading out of the web dir is not followed, one inside is.
+    for bad in ("/leak.txt", "/leakdir/secret.txt"):
+        st, h, body = get(d, bad)
+        grd.check(st == 404 and b"outside" not in body, f"symlink out of the web dir {bad} -> {st}")
+    st, h, body = get(d, "/alias.js")
+    grd.check(st == 200 and body == js, f"symlink inside the web dir -> {st}")
     # libmicrohttpd decodes %00 into a string end: the raw path is refused first.
     st, h, body = get(d, "/assets/app.js%00.html")
     grd.check(st == 400 and h["Content-Type"] == "application/problem+json",
