@@ -31,7 +31,10 @@ static const char usage[] =
     "  --max-body BYTES     request body limit (default 8388608)\n"
     "  --max-grains N       grains per scene (default 500000)\n"
     "  --max-steps N        estimated steps per job (default 2e8)\n"
-    "  --max-disk-mb MB     estimated result size per job (default 20000)\n"
+    "  --max-disk-mb MB     estimated disk per job, checkpoints included (default 20000)\n"
+    "  --max-memory-mb MB   estimated engine memory per job (default 8192)\n"
+    "  --min-free-mb MB     jobs stop (failed) below this free space on the data disk\n"
+    "                       (default 256)\n"
     "  --checkpoint-s S     wall seconds between checkpoints (default 300)\n"
     "  --progress-s S       wall seconds between progress writes to the db (default 2)\n"
     "  --http-threads N     HTTP worker threads (default 16)\n"
@@ -304,6 +307,10 @@ static int apply(GrdConfig *c, const char *name, const char *v, char *msg, size_
         return set_long(&c->max_steps, v, 1, 1000000000000L, "--max-steps", msg, msglen);
     } else if (strcmp(name, "max-disk-mb") == 0) {
         return set_long(&c->max_disk_mb, v, 1, 100000000L, "--max-disk-mb", msg, msglen);
+    } else if (strcmp(name, "max-memory-mb") == 0) {
+        return set_long(&c->max_memory_mb, v, 1, 100000000L, "--max-memory-mb", msg, msglen);
+    } else if (strcmp(name, "min-free-mb") == 0) {
+        return set_long(&c->min_free_mb, v, 0, 100000000L, "--min-free-mb", msg, msglen);
     } else if (strcmp(name, "checkpoint-s") == 0) {
         return set_double(&c->checkpoint_s, v, 0.1, "--checkpoint-s", msg, msglen);
     } else if (strcmp(name, "progress-s") == 0) {
@@ -342,6 +349,8 @@ int grd_config_load(GrdConfig *c, int argc, char **argv, char *msg, size_t msgle
     c->max_grains = 500000;
     c->max_steps = 200000000L;
     c->max_disk_mb = 20000;
+    c->max_memory_mb = 8192;
+    c->min_free_mb = 256;
     c->checkpoint_s = 300;
     c->progress_db_s = 2;
     c->http_threads = 16;

@@ -29,7 +29,9 @@ typedef struct GrdConfig {
     size_t max_body; /* bytes of a request body */
     long max_grains;
     long max_steps;
-    long max_disk_mb;     /* estimated result size per job */
+    long max_disk_mb;     /* estimated result size per job, checkpoint copies included */
+    long max_memory_mb;   /* estimated engine memory per job */
+    long min_free_mb;     /* a running job stops when the data disk has less free */
     double checkpoint_s;  /* wall seconds between checkpoints */
     double progress_db_s; /* wall seconds between progress writes to the db */
     int http_threads;

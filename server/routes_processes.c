@@ -131,9 +131,28 @@ static int read_overweights(const json_t *inputs, char *pointer, size_t plen, ch
     return 0;
 }
 
-/* Validates a scene text; on failure fills the pointer and the 400 detail. */
-static int check_scene(const GrdRequest *rq, const char *text, char *pointer, size_t plen,
-                       char *why, size_t wlen)
+/* A limit's pointer into the general form, as the member of the 'silo'
+ * shorthand the submitter wrote that sets it. */
+static const char *shorthand_pointer(const char *p)
+{
+    static const char *const map[][2] = {{"/grains/fill/count", "/silo/grain_count"},
+                                         {"/grains/fill/region/radius", "/silo/silo_diameter"},
+                                         {"/grains/fill/region/height", "/silo/fill_height"},
+                                         {"/walls/0/radius", "/silo/silo_diameter"},
+                                         {"/walls/0/z_max", "/silo/fill_height"},
+                                         {"/stages", "/silo"}};
+    for (size_t i = 0; i < sizeof map / sizeof map[0]; i++) {
+        if (strcmp(p, map[i][0]) == 0) {
+            return map[i][1];
+        }
+    }
+    return p;
+}
+
+/* Validates a scene text; on failure fills the pointer and the 400 detail.
+ * shorthand: the submitted scene was the 'silo' form (pointers are mapped). */
+static int check_scene(const GrdRequest *rq, const char *text, int shorthand, char *pointer,
+                       size_t plen, char *why, size_t wlen)
 {
     GrScene sc;
     GrError err;
@@ -147,7 +166,7 @@ static int check_scene(const GrdRequest *rq, const char *text, char *pointer, si
     char p[256];
     int rc = grd_scene_within_limits(&sc, &rq->app->cfg, p, sizeof p, why, wlen);
     if (rc != 0) {
-        snprintf(pointer, plen, "#/inputs/scene%s", p);
+        snprintf(pointer, plen, "#/inputs/scene%s", shorthand ? shorthand_pointer(p) : p);
     }
     gr_scene_free(&sc);
     return rc;
@@ -211,6 +230,7 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
         goto done;
     }
 
+    int shorthand = json_object_get(scene, "silo") != NULL;
     GrdJob job;
     memset(&job, 0, sizeof job);
     job.overweight = NAN;
@@ -233,7 +253,7 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
             free(text);
             goto done;
         }
-        if (check_scene(rq, job.scene, pointer, sizeof pointer, why, sizeof why) != 0) {
+        if (check_scene(rq, job.scene, shorthand, pointer, sizeof pointer, why, sizeof why) != 0) {
             bad_input(rs, rq, pointer, why);
             free(text);
             grd_job_free(&job);
@@ -248,7 +268,7 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
         job.scene = grd_sweep_parent_scene(scene, json_object_get(inputs, "overweights"), &err);
         job.overweights = json_dumps(json_object_get(inputs, "overweights"), JSON_COMPACT);
         if (!job.scene || !job.overweights ||
-            check_scene(rq, job.scene, pointer, sizeof pointer, why, sizeof why) != 0) {
+            check_scene(rq, job.scene, shorthand, pointer, sizeof pointer, why, sizeof why) != 0) {
             if (!job.scene || !job.overweights) {
                 snprintf(pointer, sizeof pointer, "#/inputs/scene%s", err.path);
                 snprintf(why, sizeof why, "%s", err.message);
@@ -269,7 +289,8 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
             GrError e2;
             gr_error_clear(&e2);
             char *child = pscene ? grd_sweep_child_scene(pscene, json_number_value(w), &e2) : NULL;
-            int ok = child && check_scene(rq, child, pointer, sizeof pointer, why, sizeof why) == 0;
+            int ok = child && check_scene(rq, child, shorthand, pointer, sizeof pointer, why,
+                                          sizeof why) == 0;
             if (!child) {
                 snprintf(pointer, sizeof pointer, "#/inputs/scene%s", e2.path);
                 snprintf(why, sizeof why, "with overweight %g: %s", json_number_value(w),

@@ -55,7 +55,11 @@ json_t *grd_status_info(GrdApp *app, const GrdJob *job)
         grd_queue_live(app, job->id, &live, &lv);
     }
     int terminal = !running && strcmp(job->status, "accepted") != 0;
-    double progress = strcmp(job->status, "successful") == 0 ? 100.0 : live.progress;
+    /* A resumed job restarts from its checkpoint, behind the figures its row
+     * had reached: the progress shown never goes back (the row keeps its
+     * maximum too, store.c). */
+    double progress =
+        strcmp(job->status, "successful") == 0 ? 100.0 : fmax(live.progress, job->live.progress);
 
     char href[128];
     json_t *links = json_array();

@@ -507,7 +507,7 @@ int grd_store_set_progress(GrdStore *s, const char *id, const GrdProgress *p)
 {
     static const char sql[] =
         "UPDATE jobs SET stage = ?2, stage_index = ?3, nstages = ?4, step = ?5, sim_time = ?6,"
-        " grains = ?7, grains_in_silo = ?8, psps = ?9, eta_s = ?10, progress = ?11,"
+        " grains = ?7, grains_in_silo = ?8, psps = ?9, eta_s = ?10, progress = MAX(progress, ?11),"
         " updated = ?12, version = version + 1 WHERE id = ?1 AND status = 'running'";
     char now[32];
     grd_rfc3339_now(now, sizeof now);

@@ -32,6 +32,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <jansson.h>
@@ -43,7 +45,7 @@
 #include "granary/state_file.h"
 #include "sweep.h"
 
-enum { STOP_NONE, STOP_DISMISS, STOP_SHUTDOWN, STOP_PACKING };
+enum { STOP_NONE, STOP_DISMISS, STOP_SHUTDOWN, STOP_PACKING, STOP_DISK_FULL };
 
 typedef struct JobRun {
     GrdApp *app;
@@ -59,11 +61,54 @@ typedef struct JobRun {
     GrSiloInfo silo;
     char dir[PATH_MAX], result[PATH_MAX], part[PATH_MAX], ckpt[PATH_MAX], packing_path[PATH_MAX];
     char result_ckpt[PATH_MAX]; /* copy of the .part file at the last checkpoint */
+    double ckpt_wait;           /* seconds to the next checkpoint; doubles after a failure */
+    int disk_full;              /* the data disk was full when the run failed */
 } JobRun;
+
+/* Bytes free on the data disk for the daemon (-1 when unknown). */
+static double data_disk_free(const JobRun *r)
+{
+    struct statvfs vfs;
+    return statvfs(r->app->cfg.data_dir, &vfs) == 0 ? (double)vfs.f_bavail * (double)vfs.f_frsize
+                                                    : -1.0;
+}
+
+/* 1 when the data disk is down to its reserve (cfg.min_free_mb). A run stops
+ * there rather than let HDF5 meet a full disk: its writes do not fail cleanly
+ * (a failed chunk write can corrupt its cache). */
+static int data_disk_full(const JobRun *r)
+{
+    double free_b = data_disk_free(r);
+    return free_b >= 0 && free_b < (double)r->app->cfg.min_free_mb * 1024.0 * 1024.0;
+}
+
+/* An error text for the job's status: the disk's state named when it was
+ * full, and no server paths (the job's folder prefix is cut from file names). */
+static void public_error(const JobRun *r, const char *error, char *out, size_t cap)
+{
+    if (r->disk_full) {
+        snprintf(out, cap, "no space left on the data disk");
+        return;
+    }
+    size_t dl = strlen(r->dir), n = 0;
+    for (const char *p = error; *p && n + 1 < cap;) {
+        if (dl > 0 && strncmp(p, r->dir, dl) == 0 && p[dl] == '/') {
+            p += dl + 1;
+            continue;
+        }
+        out[n++] = *p++;
+    }
+    out[n] = '\0';
+}
 
 /* Non-zero when the run must stop now. */
 static int must_stop(JobRun *r)
 {
+    if (data_disk_full(r)) {
+        r->stop = STOP_DISK_FULL;
+        r->disk_full = 1;
+        return 1;
+    }
     pthread_mutex_lock(&r->slot->lock);
     int dismiss = r->slot->dismiss;
     pthread_mutex_unlock(&r->slot->lock);
@@ -85,7 +130,7 @@ static int must_stop(JobRun *r)
     return 0;
 }
 
-static int write_checkpoint(JobRun *r, GrSim *sim)
+static int write_checkpoint_now(JobRun *r, GrSim *sim)
 {
     GrError err;
     gr_error_clear(&err);
@@ -99,6 +144,13 @@ static int write_checkpoint(JobRun *r, GrSim *sim)
     }
     if (r->writer) {
         char tmp[PATH_MAX + 8];
+        struct stat ps;
+        double room = data_disk_free(r) - (double)r->app->cfg.min_free_mb * 1024.0 * 1024.0;
+        if (stat(r->part, &ps) == 0 && room >= 0 && (double)ps.st_size > room) {
+            fprintf(stderr, "granaryd: job %s: no room on the data disk for a checkpoint\n",
+                    r->job->id);
+            return -1;
+        }
         snprintf(tmp, sizeof tmp, "%s.tmp", r->result_ckpt);
         if (grd_copy_file(r->part, tmp) != 0 || rename(tmp, r->result_ckpt) != 0) {
             unlink(tmp);
@@ -121,6 +173,23 @@ static int write_checkpoint(JobRun *r, GrSim *sim)
     grd_store_set_checkpoint(r->app->store, r->job->id, gr_sim_step_count(sim));
     r->last_ckpt = grd_now_s();
     return 0;
+}
+
+/* A checkpoint, and the wait before the next: cfg.checkpoint_s after a
+ * success, doubling (up to an hour) after each failure, so a full disk is
+ * not hit with a copy of the result file at every sync point. */
+static int write_checkpoint(JobRun *r, GrSim *sim)
+{
+    int rc = write_checkpoint_now(r, sim);
+    double base = r->app->cfg.checkpoint_s;
+    if (rc == 0) {
+        r->ckpt_wait = base;
+    } else {
+        r->last_ckpt = grd_now_s();
+        r->ckpt_wait = fmin(fmax(2.0 * r->ckpt_wait, 2.0 * base), fmax(3600.0, base));
+        fprintf(stderr, "granaryd: job %s: next checkpoint in %.3g s\n", r->job->id, r->ckpt_wait);
+    }
+    return rc;
 }
 
 static int save_packing(JobRun *r, GrSim *sim, GrError *err)
@@ -155,7 +224,7 @@ static int on_sync(void *user, GrSim *sim, GrError *err)
     if (must_stop(r)) {
         return 1;
     }
-    if (grd_now_s() - r->last_ckpt >= r->app->cfg.checkpoint_s) {
+    if (grd_now_s() - r->last_ckpt >= r->ckpt_wait) {
         write_checkpoint(r, sim);
     }
     return 0;
@@ -364,6 +433,12 @@ static void set_final(JobRun *r, const char *status, const char *message, const 
     pthread_mutex_lock(&r->slot->lock);
     int dismissed = r->slot->dismiss;
     if (!dismissed && status) {
+        char public[768];
+        if (error && strcmp(status, "failed") == 0) {
+            r->disk_full |= data_disk_full(r);
+            public_error(r, error, public, sizeof public);
+            error = public;
+        }
         /* The row's numbers are rate-limited: leave the last ones there. */
         grd_store_set_progress(r->app->store, r->job->id, &r->slot->live);
         grd_store_finish(r->app->store, r->job->id, status, message, error);
@@ -381,6 +456,8 @@ static void set_final(JobRun *r, const char *status, const char *message, const 
             pthread_mutex_unlock(&r->slot->io);
         }
         grd_remove_dir(r->dir);
+    } else if (r->dir[0]) {
+        rmdir(r->dir); /* no empty job folder stays behind (fails when it holds files) */
     }
 }
 
@@ -425,6 +502,7 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
     r->job = job;
     r->sweep_target = -1;
     r->last_ckpt = r->last_db = grd_now_s();
+    r->ckpt_wait = app->cfg.checkpoint_s;
     const char *dd = app->cfg.data_dir;
     if (grd_job_path(r->dir, sizeof r->dir, dd, job->id, NULL) != 0 ||
         grd_job_path(r->result, sizeof r->result, dd, job->id, "result.h5") != 0 ||
@@ -541,6 +619,16 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
         pthread_mutex_unlock(&slot->lock);
     } else if (r->stop == STOP_DISMISS) {
         set_final(r, NULL, NULL, NULL);
+    } else if (r->stop == STOP_DISK_FULL) {
+        if (r->writer) {
+            pthread_mutex_lock(&slot->io);
+            gr_result_abort(r->writer);
+            r->writer = NULL;
+            pthread_mutex_unlock(&slot->io);
+        }
+        unlink(r->ckpt);
+        unlink(r->result_ckpt);
+        set_final(r, "failed", "stopped: the data disk is full", "no space left on the data disk");
     } else if (rc == GR_OK && is_parent) {
         set_final(r, "failed", "the run ended before the packing stage", "no packing saved");
     } else if (rc == GR_OK) {
@@ -554,11 +642,13 @@ void grd_worker_run(GrdApp *app, GrdSlot *slot, GrdJob *job)
             set_final(r, "successful", "finished", NULL);
         } else {
             r->writer = NULL;
+            r->disk_full = data_disk_full(r);
             set_final(r, "failed", "writing the result failed", err.message);
         }
     } else {
         char msg[512];
         snprintf(msg, sizeof msg, "the engine stopped: %s", gr_status_name(rc));
+        r->disk_full = data_disk_full(r); /* before the abort frees the space */
         if (r->writer) {
             /* What was measured stays, finished as failed (the file says where
              * and why); only a result file that cannot be written goes. */
