@@ -30,6 +30,7 @@
 #include "conns.h"
 
 static struct MHD_Daemon *daemon_ = NULL;
+static int bound_port_ = 0;
 
 /* The Host values this server answers to (see host_is_ours). */
 enum { MAX_HOSTS = 24, HOST_LEN = 128 };
@@ -77,6 +78,56 @@ void grd_json(GrdResponse *rs, int status, json_t *doc)
         return;
     }
     grd_text(rs, status, "application/json", s, strlen(s));
+}
+
+void grd_base_url(const GrdRequest *rq, char *out, size_t cap)
+{
+    const char *proto = grd_header(rq, "X-Forwarded-Proto");
+    int https = rq->app->cfg.public_names[0] && proto && strcasecmp(proto, "https") == 0;
+    if (rq->host) {
+        snprintf(out, cap, "%s://%s", https ? "https" : "http", rq->host);
+    } else {
+        snprintf(out, cap, "http://127.0.0.1:%d", bound_port_);
+    }
+}
+
+static void absolutize(json_t *v, const char *base)
+{
+    const char *key;
+    json_t *item;
+    size_t i;
+    if (json_is_object(v)) {
+        json_object_foreach(v, key, item)
+        {
+            const char *h = json_string_value(item);
+            if (strcmp(key, "href") == 0 && h && h[0] == '/' && h[1] != '/') {
+                char *abs = malloc(strlen(base) + strlen(h) + 1);
+                if (abs) {
+                    strcpy(abs, base);
+                    strcat(abs, h);
+                    json_object_set_new(v, key, json_string(abs));
+                    free(abs);
+                }
+            } else {
+                absolutize(item, base);
+            }
+        }
+    } else if (json_is_array(v)) {
+        json_array_foreach(v, i, item)
+        {
+            absolutize(item, base);
+        }
+    }
+}
+
+void grd_json_links(GrdResponse *rs, const GrdRequest *rq, int status, json_t *doc)
+{
+    char base[300];
+    grd_base_url(rq, base, sizeof base);
+    if (doc) {
+        absolutize(doc, base);
+    }
+    grd_json(rs, status, doc);
 }
 
 void grd_problem(GrdResponse *rs, const GrdRequest *rq, int status, const char *type,
@@ -510,7 +561,11 @@ static enum MHD_Result send_response(struct MHD_Connection *c, const GrdRequest 
         MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_DISPOSITION, rs->disposition);
     }
     if (rs->location[0]) {
-        MHD_add_response_header(r, MHD_HTTP_HEADER_LOCATION, rs->location);
+        char loc[sizeof rs->location + 300];
+        grd_base_url(rq, loc, sizeof loc - sizeof rs->location);
+        strcat(loc, rs->location);
+        MHD_add_response_header(r, MHD_HTTP_HEADER_LOCATION,
+                                rs->location[0] == '/' ? loc : rs->location);
     }
     if (rs->etag[0]) {
         MHD_add_response_header(r, MHD_HTTP_HEADER_ETAG, rs->etag);
@@ -690,6 +745,7 @@ int grd_http_start(GrdApp *app, int *port, char *msg, size_t msglen)
     const union MHD_DaemonInfo *info = MHD_get_daemon_info(daemon_, MHD_DAEMON_INFO_BIND_PORT);
     *port = info ? (int)info->port : app->cfg.port;
     build_hosts(&app->cfg, *port);
+    bound_port_ = *port;
     return 0;
 }
 

@@ -55,6 +55,12 @@ void grd_problem(GrdResponse *rs, const GrdRequest *rq, int status, const char *
                  const char *title, const char *pointer, const char *detail, ...)
     __attribute__((format(printf, 7, 8)));
 
+/* The absolute URL of this server as the request named it: http://<Host>
+ * (https when a proxy for a --public-name says X-Forwarded-Proto: https). */
+void grd_base_url(const GrdRequest *rq, char *out, size_t cap);
+/* grd_json, with every "href" that is a path made absolute (grd_base_url). */
+void grd_json_links(GrdResponse *rs, const GrdRequest *rq, int status, json_t *doc);
+
 /* 405 with an Allow header. */
 void grd_method_not_allowed(const GrdRequest *rq, GrdResponse *rs, const char *allow);
 

@@ -72,14 +72,14 @@ static void list_jobs(const GrdRequest *rq, GrdResponse *rs)
         json_array_append_new(links, json_pack("{s:s,s:s,s:s}", "href", href, "rel", "prev", "type",
                                                "application/json"));
     }
-    grd_json(rs, 200,
-             json_pack("{s:o,s:o,s:I,s:i}", "jobs", arr, "links", links, "numberMatched",
-                       (json_int_t)total, "numberReturned", n));
+    grd_json_links(rs, rq, 200,
+                   json_pack("{s:o,s:o,s:I,s:i}", "jobs", arr, "links", links, "numberMatched",
+                             (json_int_t)total, "numberReturned", n));
 }
 
 static void job_status(const GrdRequest *rq, GrdResponse *rs, const GrdJob *job)
 {
-    grd_json(rs, 200, grd_status_info(rq->app, job));
+    grd_json_links(rs, rq, 200, grd_status_info(rq->app, job));
     if (rs->status == 200 && rs->body) {
         grd_etag_of(rs->body, rs->len, rs->etag);
     }
@@ -162,7 +162,7 @@ int grd_route_jobs(const GrdRequest *rq, GrdResponse *rs)
                         "the job could not be dismissed; try again");
             return 1;
         }
-        grd_json(rs, 200, grd_status_info(rq->app, &job));
+        grd_json_links(rs, rq, 200, grd_status_info(rq->app, &job));
         grd_job_free(&job);
         return 1;
     }

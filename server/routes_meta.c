@@ -14,7 +14,7 @@ static json_t *link(const char *href, const char *rel, const char *type, const c
     return json_pack("{s:s,s:s,s:s,s:s}", "href", href, "rel", rel, "type", type, "title", title);
 }
 
-static void landing(GrdResponse *rs)
+static void landing(const GrdRequest *rq, GrdResponse *rs)
 {
     json_t *links = json_array();
     json_array_append_new(links, link("/", "self", "application/json", "this document"));
@@ -30,11 +30,12 @@ static void landing(GrdResponse *rs)
                                "application/json", "the processes"));
     json_array_append_new(links, link("/jobs", "http://www.opengis.net/def/rel/ogc/1.0/job-list",
                                       "application/json", "the jobs"));
-    grd_json(rs, 200,
-             json_pack("{s:s,s:s,s:o}", "title", "granary", "description",
-                       "Discrete-element simulations of granular silo discharges, forced by a "
-                       "piston, run as asynchronous jobs (OGC API - Processes)",
-                       "links", links));
+    grd_json_links(
+        rs, rq, 200,
+        json_pack("{s:s,s:s,s:o}", "title", "granary", "description",
+                  "Discrete-element simulations of granular silo discharges, forced by a "
+                  "piston, run as asynchronous jobs (OGC API - Processes)",
+                  "links", links));
 }
 
 static void conformance(GrdResponse *rs)
@@ -46,7 +47,7 @@ static void conformance(GrdResponse *rs)
 }
 
 /* A compact OpenAPI 3.0 description: the paths and what they answer. */
-static void openapi(GrdResponse *rs)
+static void openapi(const GrdRequest *rq, GrdResponse *rs)
 {
     static const char *const paths[][3] = {
         {"/", "get", "Landing page"},
@@ -58,7 +59,7 @@ static void openapi(GrdResponse *rs)
         {"/processes/{processID}/execution", "post", "Submit a job (201, Location /jobs/{jobID})"},
         {"/jobs", "get", "List of jobs (status, limit, offset)"},
         {"/jobs/{jobID}", "get", "Job status (ETag, If-None-Match)"},
-        {"/jobs/{jobID}/results", "get", "Result links and summary"},
+        {"/jobs/{jobID}/results", "get", "The outputs by id (result file, summary)"},
         {"/jobs/{jobID}/results/summary", "get", "Packing, geometry and derived numbers"},
         {"/jobs/{jobID}/results/series", "get", "Global series (names=...)"},
         {"/jobs/{jobID}/results/flow", "get", "Flow rate against time and column height"},
@@ -81,9 +82,11 @@ static void openapi(GrdResponse *rs)
     json_object_set_new(json_object_get(p, "/jobs/{jobID}"), "delete",
                         json_pack("{s:s,s:{s:{s:s}}}", "summary", "Dismiss a job", "responses",
                                   "200", "description", "statusInfo, status dismissed"));
+    char base[300];
+    grd_base_url(rq, base, sizeof base);
     grd_json(rs, 200,
-             json_pack("{s:s,s:{s:s,s:s},s:o}", "openapi", "3.0.3", "info", "title", "granary",
-                       "version", gr_version(), "paths", p));
+             json_pack("{s:s,s:{s:s,s:s},s:[{s:s}],s:o}", "openapi", "3.0.3", "info", "title",
+                       "granary", "version", gr_version(), "servers", "url", base, "paths", p));
     rs->content_type = "application/vnd.oai.openapi+json;version=3.0";
 }
 
@@ -161,13 +164,13 @@ int grd_route_meta(const GrdRequest *rq, GrdResponse *rs)
         }
         switch (routes[i].what) {
         case 0:
-            landing(rs);
+            landing(rq, rs);
             break;
         case 1:
             conformance(rs);
             break;
         case 2:
-            openapi(rs);
+            openapi(rq, rs);
             break;
         case 3:
             health(rq, rs);

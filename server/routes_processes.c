@@ -69,9 +69,12 @@ static json_t *description(int i)
                       "items", "type", "number", "minimum", 0));
     }
     json_t *outputs =
-        json_pack("{s:{s:s,s:s,s:{s:s,s:s}}}", "result", "title", "Result file", "description",
-                  "HDF5 result (api/RESULTS.md) and its JSON views under /jobs/{jobID}/results",
-                  "schema", "type", "string", "contentMediaType", "application/x-hdf5");
+        json_pack("{s:{s:s,s:s,s:{s:s,s:s}},s:{s:s,s:s,s:{s:s,s:s}}}", "result", "title",
+                  "Result file", "description",
+                  "HDF5 result (api/RESULTS.md); its JSON views are under /jobs/{jobID}/results/",
+                  "schema", "type", "string", "contentMediaType", "application/x-hdf5", "summary",
+                  "title", "Summary", "description", "Packing, geometry and derived numbers (JSON)",
+                  "schema", "type", "object", "contentMediaType", "application/json");
     json_object_set_new(d, "inputs", inputs);
     json_object_set_new(d, "outputs", outputs);
     return d;
@@ -172,6 +175,122 @@ static int check_scene(const GrdRequest *rq, const char *text, int shorthand, ch
     return rc;
 }
 
+/* The outputs this process has (its description's output ids). */
+static int output_index(const char *id)
+{
+    return strcmp(id, "result") == 0 ? 0 : strcmp(id, "summary") == 0 ? 1 : -1;
+}
+
+/* The execute request's members besides the inputs (OGC API - Processes
+ * Part 1): 'response' (only "document": the results are a document of
+ * references), 'outputs' (a selection of output ids, each transmitted by
+ * reference; kept in selected as "result,summary"), 'subscriber' (callbacks
+ * are not offered), and the Prefer header (execution is asynchronous only).
+ * 0, or -1 with the pointer and reason. */
+static int read_execution_options(const GrdRequest *rq, const json_t *doc, char *selected,
+                                  size_t slen, char *pointer, size_t plen, char *why, size_t wlen)
+{
+    const char *prefer = grd_header(rq, "Prefer");
+    if (prefer && (strstr(prefer, "respond-sync") || strstr(prefer, "wait"))) {
+        snprintf(pointer, plen, "#/headers/Prefer");
+        snprintf(why, wlen,
+                 "this server runs jobs asynchronously only (jobControlOptions: async-execute): "
+                 "send 'Prefer: respond-async' or no Prefer");
+        return -1;
+    }
+    json_t *resp = json_object_get(doc, "response");
+    if (resp && !(json_is_string(resp) && strcmp(json_string_value(resp), "document") == 0)) {
+        snprintf(pointer, plen, "#/response");
+        snprintf(why, wlen,
+                 "'response' can only be \"document\" here (the results are a "
+                 "document of references to the outputs)");
+        return -1;
+    }
+    if (json_object_get(doc, "subscriber")) {
+        snprintf(pointer, plen, "#/subscriber");
+        snprintf(why, wlen, "this server offers no callbacks: poll /jobs/{jobID} instead");
+        return -1;
+    }
+    json_t *outs = json_object_get(doc, "outputs");
+    selected[0] = '\0';
+    if (!outs) {
+        return 0;
+    }
+    if (!json_is_object(outs) || json_object_size(outs) == 0) {
+        snprintf(pointer, plen, "#/outputs");
+        snprintf(why, wlen, "'outputs' must be an object selecting 'result' and/or 'summary'");
+        return -1;
+    }
+    int want[2] = {0, 0};
+    const char *id;
+    json_t *o;
+    json_object_foreach(outs, id, o)
+    {
+        int k = output_index(id);
+        if (k < 0) {
+            snprintf(pointer, plen, "#/outputs/%.60s", id);
+            snprintf(why, wlen,
+                     "there is no output '%.60s' (the outputs are 'result' and "
+                     "'summary')",
+                     id);
+            return -1;
+        }
+        if (!json_is_object(o)) {
+            snprintf(pointer, plen, "#/outputs/%s", id);
+            snprintf(why, wlen, "output '%s' must be an object", id);
+            return -1;
+        }
+        const char *m;
+        json_t *mv;
+        json_object_foreach(o, m, mv)
+        {
+            if (strcmp(m, "transmissionMode") == 0) {
+                if (!json_is_string(mv) || strcmp(json_string_value(mv), "reference") != 0) {
+                    snprintf(pointer, plen, "#/outputs/%s/transmissionMode", id);
+                    snprintf(why, wlen, "output '%s' is transmitted by reference only", id);
+                    return -1;
+                }
+            } else if (strcmp(m, "format") == 0) {
+                const char *mt = json_string_value(json_object_get(mv, "mediaType"));
+                const char *own = k == 0 ? "application/x-hdf5" : "application/json";
+                if (!json_is_object(mv) || (json_object_get(mv, "mediaType") && !mt) ||
+                    (mt && strcmp(mt, own) != 0)) {
+                    snprintf(pointer, plen, "#/outputs/%s/format", id);
+                    snprintf(why, wlen, "output '%s' comes as %s only", id, own);
+                    return -1;
+                }
+            } else {
+                snprintf(pointer, plen, "#/outputs/%s/%.60s", id, m);
+                snprintf(why, wlen, "unknown member '%.60s' of output '%s'", m, id);
+                return -1;
+            }
+        }
+        want[k] = 1;
+    }
+    snprintf(selected, slen, "%s%s%s", want[0] ? "result" : "", want[0] && want[1] ? "," : "",
+             want[1] ? "summary" : "");
+    return 0;
+}
+
+/* The Idempotency-Key header: absent, or 1 to 128 visible ASCII characters. */
+static int read_idempotency_key(const GrdRequest *rq, const char **key, char *why, size_t wlen)
+{
+    *key = grd_header(rq, "Idempotency-Key");
+    if (!*key) {
+        return 0;
+    }
+    size_t n = strlen(*key);
+    int ok = n > 0 && n <= 128;
+    for (size_t i = 0; ok && i < n; i++) {
+        ok = (*key)[i] > ' ' && (*key)[i] < 0x7f;
+    }
+    if (!ok) {
+        snprintf(why, wlen, "Idempotency-Key must be 1 to 128 visible ASCII characters");
+        return -1;
+    }
+    return 0;
+}
+
 static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
 {
     if (grd_json_depth_exceeds(rq->body, rq->body_len, GR_SCENE_MAX_DEPTH + 2)) {
@@ -211,6 +330,37 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
         bad_input(rs, rq, "#/inputs", "'inputs' is required and must be an object");
         goto done;
     }
+    char selected[32];
+    if (read_execution_options(rq, doc, selected, sizeof selected, pointer, sizeof pointer, why,
+                               sizeof why) != 0) {
+        bad_input(rs, rq, pointer, why);
+        goto done;
+    }
+    const char *idem = NULL;
+    char body_hash[64];
+    if (read_idempotency_key(rq, &idem, why, sizeof why) != 0) {
+        bad_input(rs, rq, "#/headers/Idempotency-Key", why);
+        goto done;
+    }
+    grd_etag_of(rq->body, rq->body_len, body_hash);
+    if (idem) {
+        /* A retried submission: the first job's answer again, when the
+         * request is the same; the key reused for another request is 422. */
+        GrdJob first;
+        int found = grd_store_find_idempotent(rq->app->store, rq->user, idem, &first);
+        if (found == 1) {
+            if (strcmp(first.idem_hash, body_hash) != 0) {
+                grd_problem(rs, rq, 422, "idempotency-key-reused", "Unprocessable Content",
+                            "#/headers/Idempotency-Key",
+                            "this Idempotency-Key was used for another request (job %s)", first.id);
+            } else {
+                grd_json_links(rs, rq, 201, grd_status_info(rq->app, &first));
+                snprintf(rs->location, sizeof rs->location, "/jobs/%s", first.id);
+            }
+            grd_job_free(&first);
+            goto done;
+        }
+    }
     json_object_foreach(inputs, key, val)
     {
         if (strcmp(key, "scene") && strcmp(key, "priority") &&
@@ -237,6 +387,11 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
     job.priority = prio;
     job.checkpoint_step = -1;
     snprintf(job.owner, sizeof job.owner, "%s", rq->user);
+    snprintf(job.outputs, sizeof job.outputs, "%s", selected);
+    if (idem) {
+        snprintf(job.idem_key, sizeof job.idem_key, "%s", idem);
+        snprintf(job.idem_hash, sizeof job.idem_hash, "%s", body_hash);
+    }
     snprintf(job.process, sizeof job.process, "%s", processes[pi].id);
     char *text = json_dumps(scene, JSON_COMPACT | JSON_REAL_PRECISION(17));
     GrError err;
@@ -310,6 +465,14 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
     free(text);
     if (grd_id_new(job.id) != 0 || grd_store_insert(rq->app->store, &job) != 0) {
         grd_job_free(&job);
+        GrdJob first;
+        if (idem && grd_store_find_idempotent(rq->app->store, rq->user, idem, &first) == 1) {
+            /* The same key committed by a concurrent retry a moment ago. */
+            grd_json_links(rs, rq, 201, grd_status_info(rq->app, &first));
+            snprintf(rs->location, sizeof rs->location, "/jobs/%s", first.id);
+            grd_job_free(&first);
+            goto done;
+        }
         grd_problem(rs, rq, 503, "store-unavailable", "Service Unavailable", NULL,
                     "the job could not be stored; try again");
         goto done;
@@ -317,10 +480,10 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
     grd_queue_notify(rq->app);
     GrdJob stored;
     if (grd_store_get(rq->app->store, job.id, &stored) == 1) {
-        grd_json(rs, 201, grd_status_info(rq->app, &stored));
+        grd_json_links(rs, rq, 201, grd_status_info(rq->app, &stored));
         grd_job_free(&stored);
     } else {
-        grd_json(rs, 201, grd_status_info(rq->app, &job));
+        grd_json_links(rs, rq, 201, grd_status_info(rq->app, &job));
     }
     snprintf(rs->location, sizeof rs->location, "/jobs/%s", job.id);
     grd_job_free(&job);
@@ -341,9 +504,9 @@ int grd_route_processes(const GrdRequest *rq, GrdResponse *rs)
         for (int i = 0; i < 2; i++) {
             json_array_append_new(list, summary(i));
         }
-        grd_json(rs, 200,
-                 json_pack("{s:o,s:[{s:s,s:s,s:s}]}", "processes", list, "links", "href",
-                           "/processes", "rel", "self", "type", "application/json"));
+        grd_json_links(rs, rq, 200,
+                       json_pack("{s:o,s:[{s:s,s:s,s:s}]}", "processes", list, "links", "href",
+                                 "/processes", "rel", "self", "type", "application/json"));
         return 1;
     }
     if (strncmp(p, "/processes/", 11) != 0) {
@@ -369,7 +532,7 @@ int grd_route_processes(const GrdRequest *rq, GrdResponse *rs)
             grd_method_not_allowed(rq, rs, "GET, HEAD");
             return 1;
         }
-        grd_json(rs, 200, description(pi));
+        grd_json_links(rs, rq, 200, description(pi));
         return 1;
     }
     if (strcmp(slash, "/execution") != 0) {

@@ -124,20 +124,28 @@ static void serve_file(const GrdRequest *rq, GrdResponse *rs, const GrdJob *job,
     rs->disposition = "attachment; filename=\"result.h5\"";
 }
 
-static json_t *results_doc(const char *id, json_t *summary)
+/* OGC API - Processes results: the outputs keyed by their ids in the process
+ * description, each by reference (the views under results/ are listed in
+ * api/API.md and linked from the summary's output). */
+static json_t *results_doc(const GrdJob *job)
 {
-    json_t *links = json_array();
-    char href[160];
-    for (int r = 0; r < GR_VIEW_COUNT; r++) {
-        const char *name = gr_view_resource_name((GrViewResource)r);
-        snprintf(href, sizeof href, "/jobs/%s/results/%s", id, name);
-        json_array_append_new(links, json_pack("{s:s,s:s,s:s,s:s}", "href", href, "rel", "item",
-                                               "type", "application/json", "title", name));
+    char file[160], summary[160];
+    snprintf(file, sizeof file, "/jobs/%s/results/file", job->id);
+    snprintf(summary, sizeof summary, "/jobs/%s/results/summary", job->id);
+    json_t *doc = json_object();
+    /* outputs: the selection made at submission ("" = all of them) */
+    if (!job->outputs[0] || strstr(job->outputs, "result")) {
+        json_object_set_new(doc, "result",
+                            json_pack("{s:s,s:s,s:s,s:s}", "href", file, "rel", "enclosure", "type",
+                                      "application/x-hdf5", "title", "HDF5 result file"));
     }
-    snprintf(href, sizeof href, "/jobs/%s/results/file", id);
-    json_array_append_new(links, json_pack("{s:s,s:s,s:s,s:s}", "href", href, "rel", "enclosure",
-                                           "type", "application/x-hdf5", "title", "file"));
-    return json_pack("{s:o,s:o}", "links", links, "summary", summary);
+    if (!job->outputs[0] || strstr(job->outputs, "summary")) {
+        json_object_set_new(doc, "summary",
+                            json_pack("{s:s,s:s,s:s,s:s}", "href", summary, "rel", "item", "type",
+                                      "application/json", "title",
+                                      "packing, geometry and derived numbers"));
+    }
+    return doc;
 }
 
 int grd_route_results(const GrdRequest *rq, GrdResponse *rs)
@@ -227,10 +235,7 @@ int grd_route_results(const GrdRequest *rq, GrdResponse *rs)
     }
     json_t *doc = NULL;
     if (!sub) {
-        json_t *summary = gr_view_summary(v, &err);
-        if (summary) {
-            doc = results_doc(job.id, summary);
-        }
+        doc = results_doc(&job);
     } else {
         doc = gr_view_get(v, (GrViewResource)resource, &qc.q, &err);
     }
@@ -247,7 +252,7 @@ int grd_route_results(const GrdRequest *rq, GrdResponse *rs)
             grd_text(rs, 200, "text/csv; charset=utf-8", csv, strlen(csv));
         }
     } else {
-        grd_json(rs, 200, doc);
+        grd_json_links(rs, rq, 200, doc);
     }
     grd_job_free(&job);
     return 1;

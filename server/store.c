@@ -55,7 +55,8 @@ static const char schema[] =
     "id, process, status, priority, seq, created, COALESCE(started,''), COALESCE(finished,''),"    \
     " updated, message, error, scene, overweights, COALESCE(parent,''), overweight,"               \
     " checkpoint_step, stage, stage_index, nstages, step, sim_time, grains, grains_in_silo,"       \
-    " psps, eta_s, progress, version, owner"
+    " psps, eta_s, progress, version, owner, COALESCE(outputs,''), COALESCE(idem_key,''),"         \
+    " COALESCE(idem_hash,'')"
 
 static void copy_text(char *dst, size_t cap, sqlite3_stmt *st, int col)
 {
@@ -101,6 +102,9 @@ static void row_to_job(sqlite3_stmt *st, GrdJob *j)
     j->live.progress = sqlite3_column_double(st, 25);
     j->version = (long)sqlite3_column_int64(st, 26);
     copy_text(j->owner, sizeof j->owner, st, 27);
+    copy_text(j->outputs, sizeof j->outputs, st, 28);
+    copy_text(j->idem_key, sizeof j->idem_key, st, 29);
+    copy_text(j->idem_hash, sizeof j->idem_hash, st, 30);
 }
 
 void grd_job_free(GrdJob *job)
@@ -149,6 +153,9 @@ static const struct {
     const char *name, *decl;
 } added_columns[] = {
     {"owner", "owner TEXT NOT NULL DEFAULT ''"},
+    {"outputs", "outputs TEXT"},
+    {"idem_key", "idem_key TEXT"},
+    {"idem_hash", "idem_hash TEXT"},
 };
 
 static int migrate(sqlite3 *db)
@@ -171,7 +178,9 @@ static int migrate(sqlite3 *db)
             }
         }
     }
-    return 0;
+    /* One job per name and Idempotency-Key: a concurrent retry's INSERT fails. */
+    return exec(db, "CREATE UNIQUE INDEX IF NOT EXISTS jobs_idem ON jobs(owner, idem_key)"
+                    " WHERE idem_key IS NOT NULL");
 }
 
 static int exec(sqlite3 *db, const char *sql)
@@ -260,8 +269,9 @@ static int insert_locked(GrdStore *s, GrdJob *job)
 {
     static const char sql[] =
         "INSERT INTO jobs(id, process, status, priority, created, updated, scene, overweights,"
-        " parent, overweight, owner) VALUES(?1, ?2, 'accepted', ?3, ?4, ?4, ?5, ?6, ?7, ?8,"
-        " COALESCE(NULLIF(?9, ''), (SELECT owner FROM jobs WHERE id = ?7), ''))";
+        " parent, overweight, owner, outputs, idem_key, idem_hash) VALUES(?1, ?2, 'accepted', ?3,"
+        " ?4, ?4, ?5, ?6, ?7, ?8, COALESCE(NULLIF(?9, ''), (SELECT owner FROM jobs WHERE id = ?7),"
+        " ''), ?10, ?11, ?12)";
     sqlite3_stmt *st = NULL;
     grd_rfc3339_now(job->created, sizeof job->created);
     strcpy(job->updated, job->created);
@@ -283,6 +293,9 @@ static int insert_locked(GrdStore *s, GrdJob *job)
         sqlite3_bind_double(st, 8, job->overweight);
     }
     sqlite3_bind_text(st, 9, job->owner, -1, SQLITE_TRANSIENT);
+    bind_opt_text(st, 10, job->outputs);
+    bind_opt_text(st, 11, job->idem_key);
+    bind_opt_text(st, 12, job->idem_hash);
     int rc = sqlite3_step(st);
     if (rc != SQLITE_DONE) {
         fprintf(stderr, "granaryd: sqlite insert: %s\n", sqlite3_errmsg(s->w));
@@ -371,6 +384,29 @@ int grd_store_get(GrdStore *s, const char *id, GrdJob *job)
     if (sqlite3_prepare_v2(s->r, "SELECT " JOB_COLUMNS " FROM jobs WHERE id = ?1", -1, &st, NULL) ==
         SQLITE_OK) {
         sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
+        int rc = sqlite3_step(st);
+        if (rc == SQLITE_ROW) {
+            row_to_job(st, job);
+            found = 1;
+        } else if (rc == SQLITE_DONE) {
+            found = 0;
+        }
+    }
+    sqlite3_finalize(st);
+    pthread_mutex_unlock(&s->rlock);
+    return found;
+}
+
+int grd_store_find_idempotent(GrdStore *s, const char *owner, const char *key, GrdJob *job)
+{
+    sqlite3_stmt *st = NULL;
+    int found = -1;
+    pthread_mutex_lock(&s->rlock);
+    if (sqlite3_prepare_v2(s->r,
+                           "SELECT " JOB_COLUMNS " FROM jobs WHERE owner = ?1 AND idem_key = ?2",
+                           -1, &st, NULL) == SQLITE_OK) {
+        sqlite3_bind_text(st, 1, owner, -1, SQLITE_TRANSIENT);
+        sqlite3_bind_text(st, 2, key, -1, SQLITE_TRANSIENT);
         int rc = sqlite3_step(st);
         if (rc == SQLITE_ROW) {
             row_to_job(st, job);

@@ -36,8 +36,11 @@ typedef struct GrdJob {
     double overweight;           /* sweep child: its W/W_D; NaN otherwise */
     long checkpoint_step;        /* -1: none */
     GrdProgress live;
-    long version;   /* bumped by every change of the row */
-    char owner[65]; /* the token name that submitted it ("" without tokens) */
+    long version;       /* bumped by every change of the row */
+    char owner[65];     /* the token name that submitted it ("" without tokens) */
+    char outputs[32];   /* the outputs selected at submission ("" = all) */
+    char idem_key[129]; /* the submission's Idempotency-Key, "" none */
+    char idem_hash[64]; /* a hash of that submission's body */
 } GrdJob;
 
 void grd_job_free(GrdJob *job);
@@ -54,6 +57,9 @@ int grd_store_insert(GrdStore *s, GrdJob *job);
 int grd_store_finish_sweep(GrdStore *s, const char *parent_id, GrdJob *children, int n,
                            const char *message);
 
+/* The job owner submitted with an Idempotency-Key: 1 found (job filled), 0
+ * none, -1 error. */
+int grd_store_find_idempotent(GrdStore *s, const char *owner, const char *key, GrdJob *job);
 /* 1 found (job filled, free with grd_job_free), 0 not found, -1 error. */
 int grd_store_get(GrdStore *s, const char *id, GrdJob *job);
 /* Jobs by status ("" = all) and owner (NULL = anyone's), newest first. *jobs

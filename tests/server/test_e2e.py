@@ -25,7 +25,7 @@ try:
     r = d.submit(scenes.lattice_silo(discharge_time=0.4))
     grd.check(r.status == 201, f"submit -> 201 (got {r.status})")
     job = r.json()["jobID"]
-    grd.check(r.headers["Location"] == f"/jobs/{job}", "Location header")
+    grd.check(r.headers["Location"] == f"{d.url}/jobs/{job}", "Location header (absolute)")
 
     # While it runs: ETag/304, Retry-After, live sub-resources.
     seen_running = False
@@ -61,9 +61,11 @@ try:
 
     res = d.get(f"/jobs/{job}/results")
     grd.check(res.status == 200, "results document")
-    rels = {l["href"].rsplit("/", 1)[1] for l in res.json()["links"]}
-    grd.check({"summary", "series", "flow", "blocks", "field", "profile", "file"} <= rels,
-              "results links every sub-resource")
+    outs = res.json()
+    grd.check(sorted(outs) == ["result", "summary"] and
+              outs["result"]["href"] == f"{d.url}/jobs/{job}/results/file" and
+              outs["summary"]["href"] == f"{d.url}/jobs/{job}/results/summary",
+              "results: the outputs by id, by reference")
 
     f = d.get(f"/jobs/{job}/results/file")
     grd.check(f.status == 200 and f.headers["Content-Type"] == "application/x-hdf5",
