@@ -23,11 +23,12 @@ const char gr_def_beverloo[] =
 const char gr_def_pressure[] =
     "bottom pressure = vertical force of the grains on the base / (pi Rs^2)";
 const char gr_def_onset[] =
-    "h': column height where Q(h) leaves its initial plateau: q (least-squares slope of "
-    "discharged(t) over flow_window) stays above level + 3 noise to the end of the analysed "
-    "samples for at least two windows, and h' is where that rise last came up through level + "
-    "1 noise; level and noise are the mean and rms (floor 0.5% of the level) of q over the "
-    "plateau, iterated to a fixed point; none without such a rise";
+    "h': column height where Q(h) leaves its initial plateau: the first stretch of at least "
+    "two windows over which q (least-squares slope of discharged(t) over the window) stays "
+    "above level + 3 noise confirms a rise, and h' is where it came up through level + 1 "
+    "noise; level is the mean of q over the plateau, noise the rms difference of samples one "
+    "window apart over sqrt(2) (floor 0.5% of the level), iterated to a fixed point; none "
+    "without such a rise";
 const char gr_def_steady[] =
     "steady rate: least-squares slope of discharged(t) over the initial plateau (from 3% of the "
     "grains out and half a window after the start, to h' or to 90% of the grains out); none "

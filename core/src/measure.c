@@ -178,13 +178,26 @@ void gr_flow_analyse(const double *t, const double *discharged, const double *h,
             noise = 0.005 * level;
         double t_hi = level + 3.0 * noise;
         t_lo = level + noise;
-        long j = last; /* the last sample not above the confirming threshold */
-        while (j >= first && q[j] > t_hi)
-            j--;
-        rises = j < last && t[last] - t[j + 1] >= 2.0 * window;
+        /* the first excursion above the confirming threshold that lasts two
+         * windows: the end of a forced flow may fall again as the column
+         * vanishes, so the rise need not last to the end */
+        long run0 = -1, hit = -1;
+        for (long i = first; i <= last; i++) {
+            if (!(q[i] > t_hi)) {
+                run0 = -1;
+                continue;
+            }
+            if (run0 < 0)
+                run0 = i;
+            if (t[i] - t[run0] >= 2.0 * window) {
+                hit = run0;
+                break;
+            }
+        }
+        rises = hit >= 0;
         long next;
         if (rises) {
-            long d = j; /* back through the excursion while above level + 1 noise */
+            long d = hit - 1; /* back through the excursion while above level + 1 noise */
             while (d >= first && q[d] > t_lo)
                 d--;
             dep = d + 1;

@@ -261,6 +261,9 @@ static int piston_at_rest(const GrSim *sim)
 /* How long the brake may take before the run gives up waiting (s): it brings
  * the piston to rest in a few GR_PISTON_BRAKE_TIME. */
 #define PISTON_REST_MAX_TIME 0.5
+/* The brake also comes on once the piston's face is this many grain diameters
+ * above the base: the last layer, under which no column is left. */
+#define PISTON_LAST_LAYER 1.5
 
 /* Whether the stage has run for `limit` seconds at clock t. */
 static int time_up(const GrSim *sim, double limit, double t)
@@ -353,9 +356,19 @@ static const char *stage_condition(GrSim *sim, int *timeout, GrError *err, GrSta
             run->in_silo = in;
             if (in <= st->grains_left)
                 return "condition";
+            if (run->rest_t0 < 0.0 && sim->piston.active &&
+                sim->piston.z - sim->silo.base_z < PISTON_LAST_LAYER * sim->silo.grain_diameter) {
+                /* the piston is down on the last layer: no column is left,
+                 * and landing unbraked a heavy piston crushes the few grains
+                 * under it past what the contact law describes (114 W_D on a
+                 * 12 d silo drove one through the plate) */
+                run->rest_t0 = run->time;
+                sim->piston.brake = 1;
+            }
             if (run->rest_t0 >= 0.0) {
-                /* the flow has stopped: wait for the braked piston to rest on
-                 * what is left, carrying its weight */
+                /* the flow has stopped, or the piston is down on the last
+                 * layer: wait for the braked piston to rest on what is left,
+                 * carrying its weight */
                 if (piston_at_rest(sim))
                     return "piston_rest";
                 if (run->time - run->rest_t0 > PISTON_REST_MAX_TIME)

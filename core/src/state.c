@@ -207,9 +207,10 @@ uint64_t gr_scene_state_hash(const GrScene *scene, int stage)
 static int parts_differ(const GrScene *sc, const uint64_t *saved, const uint64_t *mine, int stage,
                         const int *index, char *why, size_t len)
 {
-    static const char *const what[] = {"the seed or gravity", "the materials or contact laws",
-                                       "the grains (fill or listed grains)",
-                                       "the numerics (dt, skin, exit_depth, sync_every or history)"};
+    static const char *const what[] = {
+        "the seed or gravity", "the materials or contact laws",
+        "the grains (fill or listed grains)",
+        "the numerics (dt, skin, exit_depth, sync_every or history)"};
     for (int p = 0; p < GR_PART_STAGES; p++)
         if (saved[p] != mine[p]) {
             snprintf(why, len, "%s differ", what[p]);

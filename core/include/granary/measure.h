@@ -37,10 +37,11 @@ double gr_column_height(double grains_in_silo, double grain_volume, double solid
  * grain left (so that no window straddles the flow's end). The plateau starts
  * there; its level is the mean q of its samples and its noise the rms
  * difference of samples one window apart over sqrt(2) (a trend barely touches
- * it; floored at 0.5% of the level). A rise is confirmed when q stays above the
- * level plus 3 noise for the rest of the analysed samples, over at least two
- * windows; it began where that excursion last came up through the level plus
- * 1 noise: h' is h there (interpolated), and the plateau ends there. Level,
+ * it; floored at 0.5% of the level). A rise is confirmed by the first stretch
+ * of at least two windows over which q stays above the level plus 3 noise (the
+ * end of a forced flow may fall again as the column vanishes); it began where
+ * that excursion came up through the level plus 1 noise: h' is h there
+ * (interpolated), and the plateau ends there. Level,
  * noise and the plateau's end are iterated to a fixed point from a first
  * guess of the first quarter of the samples. Without a rise the plateau runs
  * to 90% of the grains out (the end of a free discharge drains the heap). A
