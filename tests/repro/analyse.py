@@ -117,7 +117,8 @@ def verdict(ok, testable=True):
 def main():
     out, repro = sys.argv[1], sys.argv[2]
     index = load(out, "index.json")
-    runs = sorted((Run(out, e) for e in index["runs"]), key=lambda r: r.w)
+    missing = [e for e in index["runs"] if not e.get("tag")]
+    runs = sorted((Run(out, e) for e in index["runs"] if e.get("tag")), key=lambda r: r.w)
     by_w = {r.w: r for r in runs}
     free = by_w.get(0)
     ref = free or runs[0]
@@ -181,10 +182,10 @@ def main():
     for r in runs:
         t = arr(r.series["time"])
         p = arr(r.series["bottom_pressure"])
-        st = arr(r.series["stage"])
-        disc = st == np.nanmax(st)  # the discharge is the last stage
-        t0 = t[disc][0] if disc.any() else 0.0
-        m = disc & (t >= t0)
+        # the plug's removal: the discharge's begin (its first flow sample)
+        t0 = r.flow.get("discharge_begin_time") or (r.t[0] if len(r.t) else 0.0)
+        t_end = r.t[-1] if len(r.t) else t[-1]
+        m = (t >= t0) & (t <= t_end)
         ax.plot(t[m] - t0, p[m], color=COLOURS.get(r.w), lw=0.8,
                 label=f"W = {r.w:g} W_D" if r.w else "free")
         prows += [[r.w, tt - t0, pp] for tt, pp in zip(t[m], p[m])]
@@ -285,17 +286,15 @@ def main():
                        "forced ones",
                        "p(85-95% out) / p(30-50% out): " + ", ".join(txt), verdict(ok)))
         pr = [(r.w, p_at(r, 0.1, 0.3), r.steady) for r in forced if r.has_plateau]
-        if pr:
-            pf = p_at(free, 0.1, 0.3)
-            txt = ", ".join(f"W={w:g}: p x{p / pf:.1f} at Q x{q / free.steady:.2f}"
-                            for w, p, q in pr)
-            claims.append(("The same flow rate at very different bottom pressures",
-                           "initial phase, against the free run: " + txt,
-                           verdict(all(p / pf > 1.5 and abs(q / free.steady - 1) < 0.05
-                                       for w, p, q in pr))))
-        else:
-            claims.append(("The same flow rate at very different bottom pressures",
-                           "no forced run has an initial plateau", verdict(False, False)))
+        pf = p_at(free, 0.1, 0.3)
+        txt = ", ".join(f"W={w:g}: p x{p / pf:.2f} at Q x{q / free.steady:.2f}"
+                        for w, p, q in pr)
+        claims.append(("No direct relation between bottom pressure and flow rate (the paper: "
+                       "the same Q at very different pressures with denser grains or wider "
+                       "silos, citing other work)",
+                       "this sweep varies neither; seen here, initial phase against the free "
+                       "run: " + (txt or "no plateau") + " (the wall screens the piston's load "
+                       "over a 10 Ds column, as Janssen's)", verdict(False, False)))
 
     # ---- Fig. 2: v_z heat maps, free beside the heaviest overweight -------------
     heavy = by_w.get(114) or (forced[-1] if forced else None)
@@ -355,9 +354,15 @@ def main():
                     L = zz[iz]
                     break
             # free surface: the highest bin row with grains, at the axis and at the wall
-            filled = c > 0.5 * np.nanmedian(c[c > 0])
-            top_axis = zz[np.where(filled[:, 0])[0].max()] if filled[:, 0].any() else math.nan
-            top_wall = zz[np.where(filled[:, iw])[0].max()] if filled[:, iw].any() else math.nan
+            # a bin's count grows with its ring's volume: each column against
+            # its own bulk (the median over the column's filled bins)
+            def top(ir):
+                col = c[:, ir]
+                if not (col > 0).any():
+                    return math.nan
+                full = col > 0.5 * np.median(col[col > 0])
+                return zz[np.where(full)[0].max()] if full.any() else math.nan
+            top_axis, top_wall = top(0), top(iw)
             # axis against wall at z = Ds
             iz = int(np.argmin(abs(zz - ds)))
             return hs, L, top_wall - top_axis, s[iz, 0], s[iz, iw]
@@ -445,12 +450,24 @@ def main():
                        "v*_z at the outer bin: " + ", ".join(f"W={w:g}: {v:.3f}"
                                                              for w, v in edge),
                        verdict(mono and edge[-1][1] > edge[0][1])))
-        topflat = [(r.w, np.nanmin(shapes[(r.w, 3, jl)]) / np.nanmax(shapes[(r.w, 3, jl)]))
-                   for r in runs if np.isfinite(shapes[(r.w, 3, jl)]).any()]
-        claims.append(("At z = Ds the profile stays flat (also when accelerating)",
-                       "min/max of v*_z at z = Ds, last h_fill: " +
-                       ", ".join(f"W={w:g}: {x:.2f}" for w, x in topflat),
-                       verdict(all(x > 0.5 for w, x in topflat))))
+        # at z = Ds, for the h_fill at least 2 Ds (the plane inside the column)
+        js = [j for j in range(len(blocks)) if hfill[j] >= 2 * ds]
+        topflat = []
+        for r in runs:
+            for j in js:
+                v = shapes[(r.w, 3, j)]
+                if np.isfinite(v).any() and np.nanmax(v) > 0:
+                    # at r = 0.7 R against the largest (the paper: flat, "slightly
+                    # lower velocity next to the walls"; the wall bin itself is the
+                    # wall's shear layer, one sixth of the radius at this scale)
+                    rr, _, _ = r.profile("vz", 3, r.blocks[j], scaled=True)
+                    k = int(np.argmin(abs(rr / rs - 0.7)))
+                    topflat.append((r.w, hfill[j] / ds, v[k] / np.nanmax(v)))
+        claims.append(("At z = Ds the profile is flat, also when accelerating",
+                       "v*_z at r = 0.7 R / its largest, at z = Ds: " +
+                       ", ".join(f"W={w:g} h={h:.1f}: {x:.2f}" for w, h, x in topflat),
+                       verdict(bool(topflat) and min(x for _, _, x in topflat) > 0.5,
+                               bool(topflat))))
 
     # ---- Fig. 4: v_z, free against W = 4, one curve per h_fill -------------------
     light = by_w.get(4)
@@ -533,11 +550,13 @@ def main():
                        f"peak at r = {rr[imax] * 1e3:.1f} mm (D/2 = {ro * 1e3:.1f} mm, bins of "
                        f"{d * 1e3:.0f} mm); axis bin {v[0]:.4f}, wall bin {v[-1]:.4f} m/s",
                        verdict(abs(rr[imax] - ro) <= 1.0 * d)))
-        diff = [rms_diff(vr[(20, i, 0)], vr[(0, i, 0)]) /
-                max(np.nanmax(abs(vr[(0, i, 0)])), 1e-12) for i in range(4)]
+        vmax_r = max(np.nanmax(abs(vr[(0, i, j)])) for i in range(4) for j in range(len(blocks)))
+        diff = [max(rms_diff(vr[(20, i, j)], vr[(0, i, j)]) for i in range(4)) / vmax_r
+                for j in range(len(blocks))]
         claims.append(("Radial velocities little affected by the forcing",
-                       "rms(v_r, W=20 - free) / max|v_r free|, first h_fill, per plane: " +
-                       ", ".join(f"{x:.2f}" for x in diff), verdict(max(diff) < 0.5)))
+                       "largest rms(v_r, W=20 - free) over the planes / the free run's largest "
+                       "|v_r|, per h_fill: " + ", ".join(f"{x:.2f}" for x in diff),
+                       verdict(max(diff) < 0.25)))
 
     # ---- REPRO.md ---------------------------------------------------------------------
     with open(os.path.join(repro, "REPRO.md"), "w") as f:
@@ -546,10 +565,11 @@ def main():
                 "run by granaryd and read back through its HTTP views.\n\n")
         f.write(f"Scale: Ds = {ds * 1e3:.0f} mm = {ds / d:.0f} d, D = {2 * ro * 1e3:.0f} mm, "
                 f"d = {d * 1e3:.0f} mm, fill h0 = {ref.h0 * 1e3:.1f} mm = {ref.h0 / ds:.1f} Ds, "
-                f"{ref.n0} grains; the paper's grains, contact law and dt. Blocks of "
+                f"{int(ref.n0)} grains; the paper's grains, contact law and dt. Blocks of "
                 f"{index['block']} grains remaining; h_fill = " +
-                ", ".join(f"{h / ds:.1f}" for h in hfill) + " Ds. Sweep wall time "
-                f"{index['wall_s'] / 60:.0f} min.\n\n")
+                ", ".join(f"{h / ds:.1f}" for h in hfill) + " Ds. Flow rate window "
+                f"{index.get('window', 0.05):g} s. Sweep wall time (submission to the last "
+                f"child's end) {index.get('sweep_s', index['wall_s']) / 60:.0f} min.\n\n")
         f.write("## Runs\n\n| W/W_D | status | rho_b (kg/m3) | W_D (kg) | h0/Ds | plateau | "
                 "Q/Q_B on the plateau | h'/Ds |\n|---|---|---|---|---|---|---|---|\n")
         for t in table:
@@ -562,6 +582,8 @@ def main():
                     f"over W/W_D = {', '.join(f'{w:g}' for w in ws)}; residuals "
                     f"{', '.join(f'{x:+.3f}' for x in res)} Ds; R^2 = {r2:.3f} (linear in W: "
                     f"{r2lin:.3f}).\n")
+        for e in missing:
+            f.write(f"\nW/W_D = {e['w']:g}: {e['status']} with no result: {e.get('error')}\n")
         f.write("\n## The paper's claims\n\n| claim | measured here | verdict |\n|---|---|---|\n")
         for c, m, v in claims:
             f.write(f"| {c} | {m} | {v} |\n")

@@ -23,6 +23,10 @@ H_FILL = [0.8, 0.5, 0.3, 0.15]
 WINDOW = float(os.environ.get("REPRO_WINDOW", "0.25"))
 
 
+class NotReady(Exception):
+    pass
+
+
 def call(url, body=None):
     data = json.dumps(body).encode() if body is not None else None
     req = urllib.request.Request(url, data=data, method="POST" if data else "GET")
@@ -36,6 +40,8 @@ def call(url, body=None):
             if e.code in (429, 503) and attempt < 19:
                 time.sleep(2)
                 continue
+            if e.code == 404:
+                raise NotReady(f"{url}: {e.read().decode()[:300]}")
             raise SystemExit(f"{url}: HTTP {e.code}: {e.read().decode()[:500]}")
         except urllib.error.URLError:
             time.sleep(2)
@@ -83,7 +89,15 @@ def main():
         w = k.get("overweight")
         w = 0 if w is None else w
         tag = f"w{w:g}"
-        summary = call(f"{url}/jobs/{jid}/results/summary")
+        try:
+            summary = call(f"{url}/jobs/{jid}/results/summary")
+        except NotReady as e:
+            # a run that failed before it had a result: listed, with its error
+            index["runs"].append({"w": w, "job": jid, "status": info["status"],
+                                  "message": info.get("message"), "error":
+                                  (info.get("granary") or {}).get("error"), "tag": None})
+            print(f"no result for {tag}: {e}", flush=True)
+            continue
         flow = call(f"{url}/jobs/{jid}/results/flow?window={WINDOW:g}")
         series = call(f"{url}/jobs/{jid}/results/series?names=grains_in_silo,discharged,"
                       "bottom_pressure,bottom_force,piston_z,piston_force,stage&max_points=6000")
@@ -118,8 +132,20 @@ def main():
                         s = "-scaled" if scaled == "true" else ""
                         save(out, f"{tag}-profile-{name}{s}-z{j}-b{kblk}.json", p)
         index["runs"].append({"w": w, "job": jid, "status": info["status"],
-                              "message": info.get("message"), "blocks": chosen, "tag": tag})
+                              "message": info.get("message"), "error":
+                              (info.get("granary") or {}).get("error"), "blocks": chosen,
+                              "tag": tag})
         print(f"fetched {tag} ({info['status']})", flush=True)
+    # the sweep's wall time: its submission to the last child's end
+    import datetime as dt
+    def stamp(s):
+        return dt.datetime.fromisoformat(s.replace("Z", "+00:00")).timestamp()
+    try:
+        created = stamp(st["created"])
+        ends = [stamp(call(f"{url}/jobs/{k['jobID']}")["finished"]) for k in kids]
+        index["sweep_s"] = max(ends) - created
+    except (KeyError, TypeError, ValueError):
+        pass
     save(out, "index.json", index)
 
 
