@@ -18,6 +18,12 @@ if(TARGET test_unit_sweep)
   target_include_directories(test_unit_sweep PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
 endif()
 
+# A team smaller than asked (tests/test_stability_team.c).
+if(TEST test_stability_team)
+  set_tests_properties(test_stability_team PROPERTIES ENVIRONMENT
+                       "OMP_THREAD_LIMIT=2;OMP_DYNAMIC=true;OMP_WAIT_POLICY=passive")
+endif()
+
 # Engine tests that are quick enough to run again under the sanitizers.
 foreach(name test_physics_normal_impact test_physics_oblique_impact test_physics_incline
              test_physics_energy test_physics_sweep test_stability_cases

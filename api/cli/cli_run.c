@@ -240,6 +240,10 @@ static void print_summary(RunCtx *c, const char *path, double wall, const GrSim 
             printf("onset height h'        %.5g m\n", s.onset_height);
     }
     printf("particle-steps/s       %.4g\n", wall > 0 ? c->particle_steps / wall : 0.0);
+    int asked = 0, threads = gr_sim_threads(sim, &asked);
+    if (threads < asked)
+        printf("threads                %d (%d asked: OpenMP granted %d)\n", threads, asked,
+               threads);
     printf("wall time              %.1f s\n", wall);
     /* where the time went: what a user tuning the skin or the outputs looks at */
     double part[GR_PIPE_COUNT];

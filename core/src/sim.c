@@ -128,7 +128,9 @@ GrSim *gr_sim_alloc(const GrScene *scene, const GrRunOptions *opt, const uint64_
     sim->scene.grains.n = scene->grains.n;
     memcpy(sim->scene_fixed, fixed, sizeof sim->scene_fixed);
     const GrScene *sc = scene;
-    sim->threads = opt && opt->threads > 0 ? opt->threads : omp_get_max_threads();
+    int want = opt && opt->threads > 0 ? opt->threads : omp_get_max_threads();
+    sim->threads_asked = want;
+    sim->threads = gr_threads_granted(want < GR_MAX_OWNERS ? want : GR_MAX_OWNERS);
     sim->last_v2 = sim->prev_v2 = INFINITY;
     sim->pin_threads = opt && opt->pin_threads;
     sim->first_cpu = opt ? opt->first_cpu : 0;
@@ -208,16 +210,29 @@ static GrSim *first_forces(GrSim *sim, GrError *err)
 
 GrSim *gr_sim_create(const GrScene *scene, const GrRunOptions *opt, GrError *err)
 {
-    return first_forces(create_filled(scene, opt, err), err);
+    int dyn = gr_threads_enter();
+    GrSim *sim = first_forces(create_filled(scene, opt, err), err);
+    gr_threads_leave(dyn);
+    return sim;
 }
 
 GrSim *gr_sim_create_freeing(GrScene *scene, const GrRunOptions *opt, GrError *err)
 {
+    int dyn = gr_threads_enter();
     GrSim *sim = create_filled(scene, opt, err);
     long n = scene->grains.n;
     gr_scene_free(scene);
     scene->grains.n = n;
-    return first_forces(sim, err);
+    sim = first_forces(sim, err);
+    gr_threads_leave(dyn);
+    return sim;
+}
+
+int gr_sim_threads(const GrSim *sim, int *asked)
+{
+    if (asked)
+        *asked = sim->threads_asked;
+    return sim->threads;
 }
 
 void gr_sim_free(GrSim *sim)
@@ -237,14 +252,24 @@ void gr_sim_free(GrSim *sim)
 
 GrStatus gr_sim_run(GrSim *sim, const GrObserver *obs, GrError *err)
 {
-    gr_error_clear(err);
-    return gr_stages_run(sim, obs, -1, err);
+    return gr_sim_advance(sim, -1, obs, err);
 }
 
 GrStatus gr_sim_advance(GrSim *sim, long nsteps, const GrObserver *obs, GrError *err)
 {
     gr_error_clear(err);
-    return gr_stages_run(sim, obs, nsteps, err);
+    int dyn = gr_threads_enter();
+    /* the slabs are cut for the team granted at creation: a smaller one now
+     * (a thread limit lowered since) would leave work nobody takes */
+    int got = gr_threads_granted(sim->threads);
+    GrStatus st = got < sim->threads
+                      ? gr_error_set(err, GR_ERR_INVALID, NULL,
+                                     "OpenMP now grants %d threads where the simulation was "
+                                     "made for %d: run it with the team it was made with",
+                                     got, sim->threads)
+                      : gr_stages_run(sim, obs, nsteps, err);
+    gr_threads_leave(dyn);
+    return st;
 }
 
 long gr_sim_step_count(const GrSim *sim)

@@ -222,9 +222,10 @@ typedef struct GrRun {
 struct GrSim {
     GrScene scene; /* the caller's, without the explicit grain arrays (n kept) */
     uint64_t scene_fixed[GR_PART_FIXED]; /* state hashes of the parts fixed for the run */
-    int threads;
-    int pin_threads, first_cpu; /* GrRunOptions: threads.c */
-    int rotation;               /* any pair with friction */
+    int threads;                         /* the team granted (gr_threads_granted) */
+    int threads_asked;                   /* GrRunOptions.threads, or OpenMP's default */
+    int pin_threads, first_cpu;          /* GrRunOptions: threads.c */
+    int rotation;                        /* any pair with friction */
     int nmat;
     GrPairCoef coef[GR_MAX_MATERIALS][GR_MAX_MATERIALS];
     double gravity[3];
@@ -404,6 +405,11 @@ GrStatus gr_stages_run(GrSim *sim, const GrObserver *obs, long max_steps, GrErro
 /* threads.c: the team pinned one thread to a CPU for one call into the stage
  * loop (NULL when not asked for, or not possible), and unpinned after it. */
 typedef struct GrPinned GrPinned;
+/* Dynamic team adjustment off for the calling thread (returns its setting,
+ * for gr_threads_leave), and the team the runtime grants for nt threads. */
+int gr_threads_enter(void);
+void gr_threads_leave(int saved);
+int gr_threads_granted(int nt);
 GrPinned *gr_threads_pin(const GrSim *sim);
 void gr_threads_unpin(GrPinned *p);
 

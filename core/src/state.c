@@ -551,8 +551,20 @@ static GrStatus check_state(const GrScene *sc, const GrState *st, int nin, GrErr
     return GR_OK;
 }
 
+static GrSim *restore_state(const GrScene *scene, const GrRunOptions *opt, const GrState *st,
+                            GrError *err);
+
 GrSim *gr_sim_restore(const GrScene *scene, const GrRunOptions *opt, const GrState *st,
                       GrError *err)
+{
+    int dyn = gr_threads_enter(); /* the team as the engine's regions need it */
+    GrSim *sim = restore_state(scene, opt, st, err);
+    gr_threads_leave(dyn);
+    return sim;
+}
+
+static GrSim *restore_state(const GrScene *scene, const GrRunOptions *opt, const GrState *st,
+                            GrError *err)
 {
     const uint64_t *I = st->ints;
     const double *R = st->reals;

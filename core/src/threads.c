@@ -20,6 +20,37 @@
 #include <omp.h>
 #include <stdlib.h>
 
+/* The engine's parallel regions share work by a cut made for the team it
+ * asked for: a team OpenMP shrinks (OMP_DYNAMIC, OMP_THREAD_LIMIT, a nested
+ * level) would leave slabs nobody takes, and the threads waiting for them
+ * spin for ever. So the engine turns dynamic adjustment off for the calling
+ * thread while it works (that thread's own setting, given back after) and
+ * asks the runtime what team it grants; it runs with that many. */
+int gr_threads_enter(void)
+{
+    int dyn = omp_get_dynamic();
+    omp_set_dynamic(0);
+    return dyn;
+}
+
+void gr_threads_leave(int saved)
+{
+    omp_set_dynamic(saved);
+}
+
+int gr_threads_granted(int nt)
+{
+    if (nt < 2)
+        return 1;
+    int got = 1;
+#pragma omp parallel num_threads(nt)
+    {
+#pragma omp single
+        got = omp_get_num_threads();
+    }
+    return got > 0 ? got : 1;
+}
+
 #ifdef __linux__
 #include <sched.h>
 

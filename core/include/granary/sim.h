@@ -223,7 +223,11 @@ int gr_sim_piston(const GrSim *sim, double *z, double *v, double *force);
 
 /* Measurements over the current state. */
 double gr_sim_kinetic_energy(const GrSim *sim); /* J */
-double gr_sim_max_overlap(const GrSim *sim);    /* fraction of d, in the last force pass */
+/* The threads the engine runs with: those OpenMP granted at creation, dynamic
+ * adjustment off (fewer than asked under OMP_THREAD_LIMIT, say); *asked (may
+ * be NULL) gets what was asked. */
+int gr_sim_threads(const GrSim *sim, int *asked);
+double gr_sim_max_overlap(const GrSim *sim); /* fraction of d, in the last force pass */
 long gr_sim_contact_count(const GrSim *sim);
 /* Wall seconds spent in each pipeline part since the simulation was made. */
 void gr_sim_pipe_seconds(const GrSim *sim, double out[GR_PIPE_COUNT]);
