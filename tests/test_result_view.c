@@ -430,6 +430,8 @@ int main(int argc, char **argv)
         json_decref(b);
         json_t *fl = gr_view_flow(v, &q, &err);
         CHECK(fl && json_array_size(json_object_get(fl, "rate")) == 0, "no flow yet");
+        CHECK(fl && json_is_null(json_object_get(fl, "discharge_begin_time")),
+              "no discharge yet: discharge_begin_time null");
         json_decref(fl);
         gr_view_close(v);
     }
@@ -458,6 +460,8 @@ int main(int argc, char **argv)
               "flow measured live");
         CHECK_REL(num(json_object_get(live, "steady_rate")), 100.0, 0.02, "live steady rate (1/s)");
         CHECK_REL(num(json_object_get(live, "beverloo_rate")), 100.0, 1e-12, "beverloo rate");
+        CHECK_ABS(num(json_object_get(live, "discharge_begin_time")), 0.5, 0.0,
+                  "live flow: discharge_begin_time = the discharge stage's begin time");
         char *csv = gr_view_csv(GR_VIEW_FLOW, live, &err);
         CHECK(csv && strncmp(csv, "time,rate,height,rate_over_beverloo\n", 36) == 0,
               "flow csv header");
@@ -497,12 +501,16 @@ int main(int argc, char **argv)
                   json_array_size(json_object_get(wide, "rate")) == json_array_size(fr),
               "flow?window= measured again with that window");
         json_decref(wide);
+        CHECK_ABS(num(json_object_get(fin, "discharge_begin_time")), 0.5, 0.0,
+                  "finished flow: discharge_begin_time");
         json_t *s = gr_view_summary(v, &err);
         CHECK(s && json_is_true(json_object_get(s, "finished")), "summary says finished");
         CHECK_REL(num(json_object_get(json_object_get(s, "packing"), "grains")), 1000, 0,
                   "summary packing grains");
         CHECK_REL(num(json_object_get(json_object_get(s, "geometry"), "silo_radius")), 0.015, 0,
                   "summary silo radius");
+        CHECK_ABS(num(json_object_get(json_object_get(s, "derived"), "discharge_begin_time")), 0.5,
+                  0.0, "summary derived.discharge_begin_time");
         json_decref(s);
         json_decref(fin);
     }

@@ -212,15 +212,20 @@ GrStatus rv_flow_compute(GrResultView *v, double window_override, RvFlow *f, GrE
     f->beverloo_rate = p.beverloo_rate;
     f->steady_rate = f->onset_height = f->discharge_time = NAN;
     f->onset_time = f->plateau_level = f->plateau_noise = f->window = NAN;
+    f->discharge_begin_time = NAN;
     GrStatus st = GR_OK;
+    double bstep = 0, estep = -1, btime = 0;
+    int discharging = find_discharge(v->file, &bstep, &estep, &btime, err, &st);
+    if (st != GR_OK)
+        return st;
+    if (discharging)
+        f->discharge_begin_time = btime;
     if (isnan(window_override) && v->has_derived && flow_from_derived(v, f, err, &st))
         return GR_OK;
     if (st != GR_OK)
         return st;
-
-    double bstep = 0, estep = -1, btime = 0;
-    if (!find_discharge(v->file, &bstep, &estep, &btime, err, &st))
-        return st; /* no discharge yet: an empty flow */
+    if (!discharging)
+        return GR_OK; /* no discharge yet: an empty flow */
     double *t = NULL, *step = NULL, *d = NULL, *g = NULL;
     long nt = 0, ns = 0, nd = 0, ng = 0;
     st = rv_read_1d(v->file, "/observables/grains/time", &t, &nt, err);
@@ -322,6 +327,7 @@ json_t *gr_view_flow(GrResultView *v, const GrViewQuery *q, GrError *err)
         rv_set(doc, "steady_rate", rv_num(f.steady_rate), &ok);
         rv_set(doc, "onset_height", rv_num(f.onset_height), &ok);
         rv_set(doc, "onset_time", rv_num(f.onset_time), &ok);
+        rv_set(doc, "discharge_begin_time", rv_num(f.discharge_begin_time), &ok);
         rv_set(doc, "plateau", flow_plateau(&f), &ok);
         rv_set(doc, "window", rv_num(f.window), &ok);
         rv_set(doc, "source", json_string(f.from_derived ? "derived" : "live"), &ok);
@@ -377,6 +383,7 @@ json_t *gr_view_summary(GrResultView *v, GrError *err)
     rv_set(der, "onset_time", rv_num(f.onset_time), &ok);
     rv_set(der, "plateau", flow_plateau(&f), &ok);
     rv_set(der, "discharge_time", rv_num(f.discharge_time), &ok);
+    rv_set(der, "discharge_begin_time", rv_num(f.discharge_begin_time), &ok);
     rv_set(der, "status", json_string(status), &ok);
     rv_set(der, "source", json_string(f.from_derived ? "derived" : "live"), &ok);
     rv_set(fields, "snapshots", json_integer(fl.nsnap), &ok);

@@ -16,7 +16,7 @@ import { el, clear, num, safeName } from './util.js';
 import { chartPanel, gridOption, lineOption, fieldMapsOption, fieldRange, PALETTE, refLines, niceRange } from './charts.js';
 import { explain, curveLabel, jobLabel, badge } from './jobs-common.js';
 import { sceneNameOf } from './scenes.js';
-import { defaultBlockSize, gridZ0, series, gapPairs, loadRuns, columnHeight, pool, figurePlanes } from './views.js';
+import { defaultBlockSize, gridZ0, series, gapPairs, loadRuns, columnHeight, pool, figurePlanes, plugTime } from './views.js';
 
 export const FIGURES = [
   ['1a', 'Fig. 1a', 'Flow rate against column height'],
@@ -212,7 +212,7 @@ export function mount(view, { fig = '1a', params }) {
     const paper = units === 'paper';
     const flows = await Promise.all(ok.map((r) => result(r.job.jobID, 'flow', { max_points: 50 }).catch(() => null)));
     const sers = await Promise.all(ok.map((r) => series(r.job.jobID, ['bottom_pressure']).catch(() => null)));
-    const t0s = flows.map((f) => (f && f.time && f.time.length ? f.time[0] : null));
+    const t0s = flows.map(plugTime);
     const main = ok.map((r, i) => {
       const t0 = t0s[i];
       const s = sers[i];
@@ -232,7 +232,7 @@ export function mount(view, { fig = '1a', params }) {
     const noOnset = ok.filter((r) => r.w > 0 && !(r.summary.derived && Number.isFinite(r.summary.derived.onset_height)));
     const width = () => p.width;
     const p = figurePanel(ctx, 'fig-1b', 'Bottom pressure against t − t_plug', ok, { height: 480,
-      note: 't from the plug\'s removal (the discharge stage\'s first sample) in each run. Dashed verticals in each run\'s colour: when that run held the grains of each h_fill. Inset: h\' (the height where Q starts to rise) against W, log-lin; forced runs only.',
+      note: 't from the plug\'s removal (the discharge stage\'s begin time) in each run. Dashed verticals in each run\'s colour: when that run held the grains of each h_fill. Inset: h\' (the height where Q starts to rise) against W, log-lin; forced runs only.',
       csv: () => ({ header: ['curve', 'x', 'y'], rows: [...main.flatMap((s) => s.data.map(([x, y]) => [`${s.name}: t - t_plug (s), P (Pa)`, x, y])),
         ...onset.map(([w, h]) => [paper ? 'inset: W/W_D, h\'/Ds' : 'inset: W/W_D, h\' (m)', w, h])] }) });
     p.render((w) => {

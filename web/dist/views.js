@@ -1,7 +1,7 @@
 // Fetching result views for the plots: block size choice, z_view heights,
 // and a series request that falls back when a daemon does not know
 // max_points. Shared by the run page and the compare page.
-import { get, result, ApiError } from './api.js';
+import { get, result, pollResult, ApiError } from './api.js';
 
 export const FIELD_NAMES = [
   ['vz', 'v_z (m/s)'], ['vr', 'v_r (m/s)'], ['density', 'solid fraction'],
@@ -62,6 +62,20 @@ export async function series(jobId, names, maxPoints = 3000) {
     }
     throw e;
   }
+}
+
+// When the plug was removed (s): the daemon's discharge_begin_time (the
+// discharge stage's begin time), else the first sample of the discharge's
+// flow; null before the discharge.
+export function plugTime(flow) {
+  if (!flow) return null;
+  if (Number.isFinite(flow.discharge_begin_time)) return flow.discharge_begin_time;
+  return flow.time && flow.time.length ? flow.time[0] : null;
+}
+
+// The series through pollResult: {changed, doc}, 304 while unchanged.
+export function pollSeries(jobId, names, maxPoints = 3000) {
+  return pollResult(jobId, 'series', { names: names.join(','), max_points: maxPoints });
 }
 
 export function notReady(e) {

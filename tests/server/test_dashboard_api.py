@@ -1,0 +1,75 @@
+"""What the dashboard polls and shows: a job's inputs as submitted
+(GET /jobs/{id}/inputs) and its scene's name in statusInfo, the job list's
+ETag/304 and its status list filter, the result file's download name, the
+plug's removal time in the flow and summary views, and the ETags (304) of the
+result views."""
+import copy
+import json
+import os
+import re
+import time
+
+import grd
+import scenes
+
+NAME = 'lattice "A"/b c'  # characters a file name must not carry
+
+
+def discharge_begin_time(h5):
+    """/stages/begin_time of the last discharge row, read with h5py."""
+    import h5py  # Debian's python3-h5py
+    os.environ["HDF5_USE_FILE_LOCKING"] = "FALSE"
+    with h5py.File(h5, "r") as f:
+        types = [t.decode() if isinstance(t, bytes) else str(t) for t in f["/stages/type"][()]]
+        times = list(f["/stages/begin_time"][()])
+    rows = [t for ty, t in zip(types, times) if ty == "discharge"]
+    return float(rows[-1]) if rows else None
+
+
+def etag_cycle(d, path, what):
+    """A finished job's view: a strong ETag, 304 with no body for it, 200 for another."""
+    r = d.get(path)
+    tag = r.headers.get("ETag")
+    ok = grd.check(r.status == 200 and tag is not None and re.fullmatch(r'"[0-9a-f]{16}"', tag),
+                   f"{what}: 200 with a strong ETag ({r.status} {tag})")
+    if not ok:
+        return None
+    again = d.get(path, headers={"If-None-Match": tag})
+    grd.check(again.status == 304 and again.body == b"" and again.headers.get("ETag") == tag,
+              f"{what}: If-None-Match -> 304, empty, same ETag")
+    listed = d.get(path, headers={"If-None-Match": f'"0000000000000000", {tag}'})
+    grd.check(listed.status == 304, f"{what}: a tag among several -> 304")
+    stale = d.get(path, headers={"If-None-Match": '"0123456789abcdef"'})
+    grd.check(stale.status == 200 and stale.body == r.body, f"{what}: another tag -> 200, same body")
+    return tag
+
+
+d = grd.Daemon("--jobs", "1", "--threads", "1").start()
+try:
+    scene = scenes.lattice_silo(discharge_time=0.4)
+    scene["name"] = NAME
+    r = d.submit(scene, priority=3)
+    grd.check(r.status == 201, f"submit -> 201 ({r.status})")
+    job = r.json()["jobID"]
+    first = d.get("/jobs")  # while the job is queued or runs
+    final = d.wait(job)
+    grd.check(final["status"] == "successful", f"job successful ({final['granary']['error']})")
+    h5 = os.path.join(d.job_dir(job), "result.h5")
+
+    # 4. The plug's removal in the flow and the summary.
+    t_plug = discharge_begin_time(h5)
+    flow = d.get(f"/jobs/{job}/results/flow").json()
+    summ = d.get(f"/jobs/{job}/results/summary").json()
+    grd.check(t_plug is not None and t_plug > 0, f"the file has a discharge stage ({t_plug} s)")
+    grd.check(flow["discharge_begin_time"] == t_plug,
+              f"flow.discharge_begin_time = /stages/begin_time ({flow['discharge_begin_time']})")
+    grd.check(summ["derived"]["discharge_begin_time"] == t_plug,
+              "summary derived.discharge_begin_time = /stages/begin_time")
+    grd.check(flow["time"] and min(flow["time"]) >= t_plug,
+              "the flow's samples are from the discharge (time >= plug removal)")
+
+finally:
+    rc = d.stop()
+    grd.check(rc == 0, f"daemon exits 0 on SIGTERM (got {rc})")
+    d.cleanup()
+grd.finish()
