@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "http.h"
+#include "inputs.h"
 #include "status.h"
 
 static int valid_status(const char *s)
@@ -77,6 +78,21 @@ static void list_jobs(const GrdRequest *rq, GrdResponse *rs)
                              (json_int_t)total, "numberReturned", n));
 }
 
+/* GET /jobs/{jobID}/inputs: what was submitted (inputs.h). */
+static void job_inputs(const GrdRequest *rq, GrdResponse *rs, const GrdJob *job)
+{
+    json_t *doc = grd_inputs_of(rq->app->cfg.data_dir, job);
+    if (!doc) {
+        grd_problem(rs, rq, 500, "internal", "Internal Server Error", NULL,
+                    "cannot build the inputs of job %s", job->id);
+        return;
+    }
+    grd_json(rs, 200, doc);
+    if (rs->status == 200 && rs->body) {
+        grd_etag_of(rs->body, rs->len, rs->etag);
+    }
+}
+
 static void job_status(const GrdRequest *rq, GrdResponse *rs, const GrdJob *job)
 {
     grd_json_links(rs, rq, 200, grd_status_info(rq->app, job));
@@ -128,8 +144,21 @@ int grd_route_jobs(const GrdRequest *rq, GrdResponse *rs)
     if (strncmp(p, "/jobs/", 6) != 0) {
         return 0;
     }
-    const char *id = p + 6;
-    if (strchr(id, '/')) {
+    char id[64];
+    const char *slash = strchr(p + 6, '/');
+    size_t idlen = slash ? (size_t)(slash - (p + 6)) : strlen(p + 6);
+    snprintf(id, sizeof id, "%.*s", (int)(idlen < sizeof id ? idlen : sizeof id - 1), p + 6);
+    if (slash && strcmp(slash, "/inputs") == 0) {
+        GrdJob job;
+        if (!is_get) {
+            grd_method_not_allowed(rq, rs, "GET, HEAD");
+        } else if (grd_load_job(rq, rs, id, &job)) {
+            job_inputs(rq, rs, &job);
+            grd_job_free(&job);
+        }
+        return 1;
+    }
+    if (slash) {
         grd_problem(rs, rq, 404, "not-found", "Not Found", NULL, "no resource at %s", p);
         return 1;
     }

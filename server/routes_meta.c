@@ -59,6 +59,7 @@ static void openapi(const GrdRequest *rq, GrdResponse *rs)
         {"/processes/{processID}/execution", "post", "Submit a job (201, Location /jobs/{jobID})"},
         {"/jobs", "get", "List of jobs (status, limit, offset)"},
         {"/jobs/{jobID}", "get", "Job status (ETag, If-None-Match)"},
+        {"/jobs/{jobID}/inputs", "get", "The inputs as submitted"},
         {"/jobs/{jobID}/results", "get", "The outputs by id (result file, summary)"},
         {"/jobs/{jobID}/results/summary", "get", "Packing, geometry and derived numbers"},
         {"/jobs/{jobID}/results/series", "get", "Global series (names=...)"},

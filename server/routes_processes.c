@@ -4,6 +4,7 @@
  * depth, the inputs' members and types, the scene (with the shared validator,
  * whose JSON pointer is prefixed by "#/inputs/scene") and the server's bounds.
  * The 201 is sent only after the row committed. */
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -11,6 +12,7 @@
 
 #include "granary/scene_json.h"
 #include "http.h"
+#include "inputs.h"
 #include "limits.h"
 #include "status.h"
 #include "sweep.h"
@@ -463,7 +465,13 @@ static void execute(const GrdRequest *rq, GrdResponse *rs, int pi)
         json_decref(pscene);
     }
     free(text);
-    if (grd_id_new(job.id) != 0 || grd_store_insert(rq->app->store, &job) != 0) {
+    /* The inputs as submitted go to the job's folder first: the row commits the job. */
+    if (grd_id_new(job.id) != 0 || grd_inputs_save(rq->app->cfg.data_dir, job.id, inputs) != 0 ||
+        grd_store_insert(rq->app->store, &job) != 0) {
+        char dir[PATH_MAX];
+        if (job.id[0] && grd_job_path(dir, sizeof dir, rq->app->cfg.data_dir, job.id, NULL) == 0) {
+            grd_remove_dir(dir);
+        }
         grd_job_free(&job);
         GrdJob first;
         if (idem && grd_store_find_idempotent(rq->app->store, rq->user, idem, &first) == 1) {

@@ -1,8 +1,9 @@
 /* statusInfo: the database row, the running worker's live numbers on top (they
  * are fresher than the rate-limited row), links to results (a failed job's
  * too when it kept its partial result; granary.result says which) and to a
- * sweep's parent and children. */
+ * sweep's parent and children; granary.scene_name is the scene's "name". */
 #include "status.h"
+#include "inputs.h"
 #include "util.h"
 
 #include <limits.h>
@@ -104,7 +105,10 @@ json_t *grd_status_info(GrdApp *app, const GrdJob *job)
                   str_or_null(job->error), "parent", str_or_null(job->parent), "children", children,
                   "overweight", num_or_null(job->overweight));
     if (g) {
+        char name[128];
+        grd_scene_name(job->scene, name, sizeof name);
         json_object_set_new(g, "result", str_or_null(outcome));
+        json_object_set_new(g, "scene_name", str_or_null(name));
     }
     if (g && job->checkpoint_step >= 0) {
         json_object_set_new(g, "checkpoint_step", json_integer(job->checkpoint_step));

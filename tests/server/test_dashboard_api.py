@@ -56,6 +56,38 @@ try:
     grd.check(final["status"] == "successful", f"job successful ({final['granary']['error']})")
     h5 = os.path.join(d.job_dir(job), "result.h5")
 
+    # 1. The inputs as submitted, the scene's name.
+    grd.check(r.json()["granary"]["scene_name"] == NAME, "201 statusInfo: granary.scene_name")
+    grd.check(all("scene_name" in j["granary"] for j in first.json()["jobs"]) and
+              first.json()["jobs"][0]["granary"]["scene_name"] == NAME,
+              "every row of /jobs has granary.scene_name")
+    inp = d.get(f"/jobs/{job}/inputs")
+    grd.check(inp.status == 200 and inp.headers["Content-Type"] == "application/json",
+              f"GET /jobs/{{id}}/inputs -> 200 JSON ({inp.status})")
+    grd.check(inp.json() == {"scene": scene, "priority": 3},
+              "inputs equal the execute request's inputs (scene and priority)")
+    r = d.get(f"/jobs/{job}/inputs", headers={"If-None-Match": inp.headers.get("ETag", "-")})
+    grd.check(r.status == 304, "inputs: If-None-Match -> 304")
+    unknown = d.get("/jobs/00000000-0000-4000-8000-000000000000/inputs")
+    grd.check(unknown.status == 404 and
+              unknown.headers["Content-Type"] == "application/problem+json" and
+              unknown.json()["type"].endswith("/no-such-job"),
+              f"inputs of an unknown job -> 404 no-such-job ({unknown.status})")
+    grd.check(d.get("/jobs/not-a-job/inputs").status == 404, "inputs of a malformed id -> 404")
+    grd.check(d.request("POST", f"/jobs/{job}/inputs", {}).status == 405, "POST inputs -> 405")
+    grd.check(d.get(f"/jobs/{job}/inputs/x").status == 404, "below inputs -> 404")
+    grd.check(d.get(f"/jobs/{job}").json()["granary"]["scene_name"] == NAME,
+              "GET /jobs/{id}: granary.scene_name")
+    # Jobs of an older daemon (no inputs.json) and dismissed ones (folder gone):
+    # the stored scene, expanded.
+    gone = d.submit(scenes.lattice_silo(discharge_time=0.4, seed=6), priority=-2).json()["jobID"]
+    d.request("DELETE", f"/jobs/{gone}")
+    legacy = d.get(f"/jobs/{gone}/inputs")
+    grd.check(legacy.status == 200 and legacy.json().get("priority") == -2 and
+              "walls" in legacy.json().get("scene", {}) and
+              legacy.json()["scene"].get("name") == "lattice-silo",
+              "a dismissed job (folder deleted): the stored, expanded scene and the priority")
+
     # 4. The plug's removal in the flow and the summary.
     t_plug = discharge_begin_time(h5)
     flow = d.get(f"/jobs/{job}/results/flow").json()

@@ -29,7 +29,11 @@ try:
     r = d.submit(SCENE, process="silo-sweep", overweights=[0, 4])
     grd.check(r.status == 201, f"sweep accepted ({r.status} {r.body[:200]})")
     parent = r.json()["jobID"]
+    grd.check(d.get(f"/jobs/{parent}/inputs").json() ==
+              {"scene": SCENE, "overweights": [0, 4]},
+              "the parent's inputs are the execute request's (the scene as submitted)")
     p = d.wait(parent, timeout=240)
+    grd.check(p["granary"]["scene_name"] == "sweep-tiny", "the parent's granary.scene_name")
     grd.check(p["status"] == "successful", f"parent made the packing ({p['message']}; "
               f"{p['granary']['error']})")
     kids = p["granary"]["children"] or []
@@ -39,6 +43,13 @@ try:
     for k in kids:
         c = d.wait(k["jobID"], timeout=240)
         grd.check(c["granary"]["parent"] == parent, "child names its parent")
+        grd.check(c["granary"]["scene_name"] == "sweep-tiny", "the child's granary.scene_name")
+        ci = d.get(f"/jobs/{k['jobID']}/inputs").json()
+        walls = [w for w in ci.get("scene", {}).get("walls", []) if w.get("type") == "piston"]
+        grd.check("silo" not in ci.get("scene", {}) and ci.get("overweight") == k["overweight"]
+                  and (k["overweight"] == 0 or walls[0].get("overweight") == k["overweight"]),
+                  f"child W/W_D={k['overweight']}: inputs = its own expanded scene and "
+                  f"overweight")
         direct_scene = copy.deepcopy(SCENE)
         direct_scene["silo"]["overweight"] = k["overweight"]
         direct = d.wait(d.submit(direct_scene).json()["jobID"], timeout=240)

@@ -217,12 +217,18 @@ export function mount(view, { id }) {
       scenePre.textContent = '';
       return;
     }
+    const child = !!(job.granary && job.granary.parent);
     scenePre.textContent = JSON.stringify(found.inputs.scene, null, 2);
-    sceneNote.textContent = found.source === 'daemon' ? 'As the daemon holds it.'
+    sceneNote.textContent = found.source === 'daemon'
+      ? (child ? 'This run of a sweep: its own scene (expanded) with its overweight; resubmitted as a single run.' : 'As submitted.')
       : `As submitted from this browser${found.fromParent ? ` (the sweep ${found.fromParent.slice(0, 8)}'s scene with this run's overweight)` : ''}.`;
     resubmit.disabled = false;
     resubmit.onclick = () => {
-      stash({ processID: found.processID || job.processID, inputs: found.inputs, from: id });
+      // a sweep's run is resubmitted alone: its scene already holds its overweight
+      const inputs = { ...found.inputs };
+      const processID = child ? 'silo-discharge' : (found.processID || job.processID);
+      if (child) { delete inputs.overweight; delete inputs.overweights; }
+      stash({ processID, inputs, from: id });
       location.hash = `#/submit?from=${encodeURIComponent(id)}`;
     };
   }
