@@ -1,5 +1,6 @@
-/* /jobs and /jobs/{jobID}: listing with paging, status with conditional GET,
- * and dismissal. Job ids are checked against the UUID pattern before anything
+/* /jobs and /jobs/{jobID}: listing with paging, a status filter and
+ * conditional GET, status with conditional GET, the submitted inputs, and
+ * dismissal. Job ids are checked against the UUID pattern before anything
  * else, so no other string reaches the store or a path. */
 #include <stdio.h>
 #include <stdlib.h>
@@ -9,14 +10,28 @@
 #include "inputs.h"
 #include "status.h"
 
+/* One status or a comma-separated list of them (OGC API - Processes allows a
+ * list), each one of the five. */
 static int valid_status(const char *s)
 {
-    for (int i = 0; i < 5; i++) {
-        if (strcmp(s, grd_status_names[i]) == 0) {
-            return 1;
+    if (strlen(s) > 64) {
+        return 0;
+    }
+    char list[72];
+    snprintf(list, sizeof list, "%s", s);
+    int n = 0;
+    for (char *save = NULL, *tok = strtok_r(list, ",", &save); tok;
+         tok = strtok_r(NULL, ",", &save), n++) {
+        int known = 0;
+        for (int i = 0; i < 5; i++) {
+            known |= strcmp(tok, grd_status_names[i]) == 0;
+        }
+        if (!known) {
+            return 0;
         }
     }
-    return 0;
+    /* no empty member: strtok_r would skip it */
+    return n > 0 && s[0] != ',' && s[strlen(s) - 1] != ',' && !strstr(s, ",,");
 }
 
 static void list_jobs(const GrdRequest *rq, GrdResponse *rs)
@@ -26,7 +41,8 @@ static void list_jobs(const GrdRequest *rq, GrdResponse *rs)
     long limit = 20, offset = 0;
     if (status && !valid_status(status)) {
         grd_problem(rs, rq, 400, "invalid-parameter", "Invalid parameter", "#/query/status",
-                    "status must be one of accepted, running, successful, failed, dismissed");
+                    "status must be one of accepted, running, successful, failed, dismissed, "
+                    "or a comma-separated list of them");
         return;
     }
     if (ls && (grd_parse_long(ls, &limit) != 0 || limit < 1 || limit > 1000)) {
@@ -54,7 +70,7 @@ static void list_jobs(const GrdRequest *rq, GrdResponse *rs)
         json_array_append_new(arr, grd_status_info(rq->app, &jobs[i]));
     }
     grd_jobs_free(jobs, n);
-    char href[160], filter[48] = "";
+    char href[192], filter[80] = "";
     if (status) {
         snprintf(filter, sizeof filter, "status=%s&", status);
     }
@@ -76,6 +92,9 @@ static void list_jobs(const GrdRequest *rq, GrdResponse *rs)
     grd_json_links(rs, rq, 200,
                    json_pack("{s:o,s:o,s:I,s:i}", "jobs", arr, "links", links, "numberMatched",
                              (json_int_t)total, "numberReturned", n));
+    if (rs->status == 200 && rs->body) {
+        grd_etag_of(rs->body, rs->len, rs->etag); /* polled: 304 while nothing changed */
+    }
 }
 
 /* GET /jobs/{jobID}/inputs: what was submitted (inputs.h). */

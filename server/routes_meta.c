@@ -57,7 +57,7 @@ static void openapi(const GrdRequest *rq, GrdResponse *rs)
         {"/processes", "get", "List of processes"},
         {"/processes/{processID}", "get", "Process description"},
         {"/processes/{processID}/execution", "post", "Submit a job (201, Location /jobs/{jobID})"},
-        {"/jobs", "get", "List of jobs (status, limit, offset)"},
+        {"/jobs", "get", "List of jobs (status list, limit, offset; ETag, If-None-Match)"},
         {"/jobs/{jobID}", "get", "Job status (ETag, If-None-Match)"},
         {"/jobs/{jobID}/inputs", "get", "The inputs as submitted"},
         {"/jobs/{jobID}/results", "get", "The outputs by id (result file, summary)"},

@@ -442,6 +442,9 @@ static int collect(sqlite3_stmt *st, GrdJob **jobs, int *n)
     return rc == SQLITE_DONE ? 0 : -1;
 }
 
+/* ?1 is "" (every job) or a comma-separated list of statuses. */
+#define STATUS_IN "(?1 = '' OR instr(',' || ?1 || ',', ',' || status || ',') > 0)"
+
 int grd_store_list(GrdStore *s, const char *status, const char *owner, long limit, long offset,
                    GrdJob **jobs, int *n, long *total)
 {
@@ -451,11 +454,11 @@ int grd_store_list(GrdStore *s, const char *status, const char *owner, long limi
     *n = 0;
     pthread_mutex_lock(&s->rlock);
     if (sqlite3_prepare_v2(s->r,
-                           "SELECT " JOB_COLUMNS " FROM jobs WHERE (?1 = '' OR status = ?1)"
+                           "SELECT " JOB_COLUMNS " FROM jobs WHERE " STATUS_IN
                            " AND (?4 IS NULL OR owner = ?4) ORDER BY seq DESC LIMIT ?2 OFFSET ?3",
                            -1, &st, NULL) == SQLITE_OK &&
         sqlite3_prepare_v2(s->r,
-                           "SELECT count(*) FROM jobs WHERE (?1 = '' OR status = ?1)"
+                           "SELECT count(*) FROM jobs WHERE " STATUS_IN
                            " AND (?2 IS NULL OR owner = ?2)",
                            -1, &ct, NULL) == SQLITE_OK) {
         sqlite3_bind_text(st, 1, status, -1, SQLITE_TRANSIENT);

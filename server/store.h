@@ -62,8 +62,8 @@ int grd_store_finish_sweep(GrdStore *s, const char *parent_id, GrdJob *children,
 int grd_store_find_idempotent(GrdStore *s, const char *owner, const char *key, GrdJob *job);
 /* 1 found (job filled, free with grd_job_free), 0 not found, -1 error. */
 int grd_store_get(GrdStore *s, const char *id, GrdJob *job);
-/* Jobs by status ("" = all) and owner (NULL = anyone's), newest first. *jobs
- * malloc'd array of *n jobs. */
+/* Jobs by status ("" = all, or a comma-separated list of statuses) and owner
+ * (NULL = anyone's), newest first. *jobs malloc'd array of *n jobs. */
 int grd_store_list(GrdStore *s, const char *status, const char *owner, long limit, long offset,
                    GrdJob **jobs, int *n, long *total);
 /* Children of a sweep parent in overweight order. */

@@ -88,6 +88,39 @@ try:
               legacy.json()["scene"].get("name") == "lattice-silo",
               "a dismissed job (folder deleted): the stored, expanded scene and the priority")
 
+    # 2. The job list: ETag/304, a list of statuses.
+    lst = d.get("/jobs")
+    tag = lst.headers.get("ETag")
+    grd.check(lst.status == 200 and tag and re.fullmatch(r'"[0-9a-f]{16}"', tag),
+              f"GET /jobs has a strong ETag ({tag})")
+    grd.check(d.get("/jobs", headers={"If-None-Match": tag}).status == 304,
+              "GET /jobs: If-None-Match while nothing changed -> 304")
+    other = d.submit(scenes.lattice_silo(discharge_time=0.4, seed=4)).json()["jobID"]
+    d.request("DELETE", f"/jobs/{other}")
+    grd.check(d.get(f"/jobs/{other}").json()["status"] == "dismissed", "second job dismissed")
+    r = d.get("/jobs", headers={"If-None-Match": tag})
+    grd.check(r.status == 200 and r.headers["ETag"] != tag,
+              "GET /jobs after a change -> 200 with a new ETag")
+    every = d.get("/jobs?limit=1000").json()["jobs"]
+    dismissed = [j["jobID"] for j in every if j["status"] == "dismissed"]
+    kept = [j["jobID"] for j in every if j["status"] != "dismissed"]
+    grd.check(other in dismissed and job in kept, "the unfiltered list holds both")
+    alive = d.get("/jobs?status=accepted,running,successful,failed")
+    ids = [j["jobID"] for j in alive.json()["jobs"]]
+    grd.check(alive.status == 200 and ids == kept and alive.json()["numberMatched"] == len(kept),
+              f"status=accepted,running,successful,failed leaves dismissed jobs out ({ids})")
+    grd.check(any(l["rel"] == "self" and "status=accepted,running,successful,failed&" in l["href"]
+                  for l in alive.json()["links"]), "the self link keeps the status list")
+    both = d.get("/jobs?status=dismissed,successful").json()
+    grd.check(sorted(j["jobID"] for j in both["jobs"]) == sorted(dismissed + [job]),
+              "status=dismissed,successful lists both kinds")
+    grd.check([j["jobID"] for j in d.get("/jobs?status=dismissed").json()["jobs"]] == dismissed,
+              "a single status still filters")
+    for bad in ("running,", ",running", "running,,failed", "running,bogus", "", "x" * 80):
+        r = d.get(f"/jobs?status={bad}")
+        grd.check(r.status == 400 and r.json()["errors"][0]["pointer"] == "#/query/status",
+                  f"status={bad[:20]!r} -> 400 naming #/query/status ({r.status})")
+
     # 4. The plug's removal in the flow and the summary.
     t_plug = discharge_begin_time(h5)
     flow = d.get(f"/jobs/{job}/results/flow").json()

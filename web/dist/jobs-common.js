@@ -4,6 +4,9 @@
 import { el, num, duration } from './util.js';
 import { sceneNameOf } from './scenes.js';
 
+// The status filter of GET /jobs that leaves dismissed jobs out.
+export const NOT_DISMISSED = 'accepted,running,successful,failed';
+
 export function badge(status) {
   return el('span', { class: `badge ${status || ''}`, dataset: { status: status || '' } }, status || '?');
 }

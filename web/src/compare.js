@@ -8,7 +8,7 @@
 import { listJobs, result, poll } from './api.js';
 import { el, clear, num } from './util.js';
 import { chartPanel, lineOption, fieldMapsOption, fieldRange } from './charts.js';
-import { explain, jobLabel, curveLabel, badge, isRunning } from './jobs-common.js';
+import { explain, jobLabel, curveLabel, badge, isRunning, NOT_DISMISSED } from './jobs-common.js';
 import { FIELD_NAMES, defaultBlockSize, zViews, gridZ0, gridTop, series, gapPairs, seriesCsv, loadRuns } from './views.js';
 import { figureHref } from './figures.js';
 
@@ -75,11 +75,10 @@ export function mount(view, params) {
     clear(picker).append(el('header', {}, el('h3', {}, 'Runs'), el('span', { class: 'spacer' }),
       el('label', { class: 'muted' }, show, ' show dismissed')));
     try {
-      const { jobs } = await listJobs({}, 200);
+      const { jobs } = await listJobs(show.checked ? {} : { status: NOT_DISMISSED }, 200);
       const boxes = [];
       const list = el('div', { class: 'checks' });
       for (const j of jobs) {
-        if (j.status === 'dismissed' && !show.checked && !ids.includes(j.jobID)) continue;
         const c = el('input', { type: 'checkbox', value: j.jobID, checked: ids.includes(j.jobID) });
         boxes.push(c);
         list.append(el('label', {}, c, jobLabel(j), ' ', badge(j.status)));

@@ -1,15 +1,18 @@
-// The job list: status, stage, progress and ETA of every job, refreshed every
-// two seconds in place: a row is rewritten only when its job changed (its
-// statusInfo differs), so focus, ticks and scroll stay. Dismissed jobs are
-// hidden unless asked for; pick jobs to compare or to draw the paper's figures.
-import { listJobs, del } from './api.js';
+// The job list: status, stage, progress and ETA of every job, polled every
+// two seconds with the list's ETag (304: nothing to do) and updated in place: a
+// row is rewritten only when its job changed (its statusInfo differs), so
+// focus, ticks and scroll stay. Dismissed jobs are left out by the daemon
+// (a status list without them) unless asked for; pick jobs to compare or to
+// draw the paper's figures.
+import { poll, del } from './api.js';
 import { el, when, num } from './util.js';
-import { badge, progressBar, stageText, etaText, explain, isRunning, isSweepParent } from './jobs-common.js';
+import { badge, progressBar, stageText, etaText, explain, isRunning, isSweepParent, NOT_DISMISSED } from './jobs-common.js';
 import { sceneNameOf } from './scenes.js';
 import { figureHref } from './figures.js';
 
 const REFRESH_MS = 2000;
 const SHOW_KEY = 'granary.showDismissed';
+const MAX_ROWS = 200;
 
 export function mount(view, params) {
   const selected = new Set();
@@ -44,15 +47,18 @@ export function mount(view, params) {
   const rows = new Map(); // jobID -> {tr, sig, parts}
   let timer = null;
   let stopped = false;
+  let rendered = false; // this page drew the list (a 304 answers a poll of an earlier visit too)
   async function refresh() {
     clearTimeout(timer);
     try {
-      const filter = status.value ? { status: status.value } : {};
-      const { jobs } = await listJobs(filter);
-      const shown = status.value === 'dismissed' || showDismissed.checked ? jobs : jobs.filter((j) => j.status !== 'dismissed');
-      const hidden = jobs.length - shown.length;
-      render(shown);
-      info.textContent = `${shown.length} job(s)${hidden ? ` (${hidden} dismissed hidden)` : ''} · ${new Date().toLocaleTimeString()}`;
+      const q = new URLSearchParams({ limit: String(MAX_ROWS) });
+      const filter = status.value || (showDismissed.checked ? '' : NOT_DISMISSED);
+      if (filter) q.set('status', filter);
+      const { changed, doc } = await poll(`/jobs?${q}`);
+      const jobs = doc.jobs || [];
+      if (changed || !rendered) { render(jobs); rendered = true; }
+      const more = Number.isFinite(doc.numberMatched) && doc.numberMatched > jobs.length ? ` of ${doc.numberMatched}` : '';
+      info.textContent = `${jobs.length}${more} job(s)${filter === NOT_DISMISSED ? ' (dismissed hidden)' : ''} · ${new Date().toLocaleTimeString()}`;
       info.classList.remove('error');
     } catch (e) {
       info.textContent = explain(e);
