@@ -31,8 +31,9 @@ typedef struct GrdResponse {
     char *body; /* malloc'd, may be NULL */
     size_t len;
     const char *content_type;
-    const char *encoding;    /* Content-Encoding, NULL = none */
-    const char *disposition; /* Content-Disposition, NULL = none */
+    const char *encoding;      /* Content-Encoding, NULL = none */
+    const char *disposition;   /* Content-Disposition, NULL = none */
+    char disposition_buf[192]; /* room for a disposition built per request */
     char location[128];
     char etag[64];
     char allow[64];

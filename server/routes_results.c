@@ -21,6 +21,7 @@
 
 #include "granary/result_view.h"
 #include "http.h"
+#include "inputs.h"
 
 typedef struct QueryCtx {
     GrViewQuery q;
@@ -121,7 +122,10 @@ static void serve_file(const GrdRequest *rq, GrdResponse *rs, const GrdJob *job,
     rs->fd = fd;
     rs->len = (size_t)st.st_size;
     rs->content_type = "application/x-hdf5";
-    rs->disposition = "attachment; filename=\"result.h5\"";
+    char name[128];
+    grd_result_filename(job, name, sizeof name);
+    snprintf(rs->disposition_buf, sizeof rs->disposition_buf, "attachment; filename=\"%s\"", name);
+    rs->disposition = rs->disposition_buf;
 }
 
 /* OGC API - Processes results: the outputs keyed by their ids in the process

@@ -121,6 +121,16 @@ try:
         grd.check(r.status == 400 and r.json()["errors"][0]["pointer"] == "#/query/status",
                   f"status={bad[:20]!r} -> 400 naming #/query/status ({r.status})")
 
+    # 3. The file's download name.
+    f = d.get(f"/jobs/{job}/results/file")
+    want = f'attachment; filename="lattice__A__b_c_free_{job[:8]}.h5"'
+    grd.check(f.status == 200 and f.headers.get("Content-Disposition") == want,
+              f"Content-Disposition {f.headers.get('Content-Disposition')!r} == {want!r}")
+    grd.check(f.body == open(os.path.join(d.job_dir(job), "result.h5"), "rb").read(),
+              "the file as sent equals the job's file")
+    r = d.get(f"/jobs/{job}/results/file", headers={"If-None-Match": f.headers["ETag"]})
+    grd.check(r.status == 304 and r.body == b"", "file: If-None-Match -> 304")
+
     # 4. The plug's removal in the flow and the summary.
     t_plug = discharge_begin_time(h5)
     flow = d.get(f"/jobs/{job}/results/flow").json()

@@ -50,6 +50,11 @@ try:
                   and (k["overweight"] == 0 or walls[0].get("overweight") == k["overweight"]),
                   f"child W/W_D={k['overweight']}: inputs = its own expanded scene and "
                   f"overweight")
+        if c["status"] == "successful":
+            cd = d.get(f"/jobs/{k['jobID']}/results/file").headers.get("Content-Disposition")
+            w = "free" if k["overweight"] == 0 else f"W{k['overweight']:g}"
+            grd.check(cd == f'attachment; filename="sweep-tiny_{w}_{k["jobID"][:8]}.h5"',
+                      f"child W/W_D={k['overweight']}: file named {cd}")
         direct_scene = copy.deepcopy(SCENE)
         direct_scene["silo"]["overweight"] = k["overweight"]
         direct = d.wait(d.submit(direct_scene).json()["jobID"], timeout=240)

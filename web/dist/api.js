@@ -104,8 +104,9 @@ export function pollResult(jobId, name, params) {
   return poll(resultPath(jobId, name, params));
 }
 
-// The file's bytes with the token (a plain link cannot send it, and the
-// daemon's Content-Disposition names every file result.h5): saved under `filename`.
+// The file's bytes with the token, saved under `filename`: only when a token
+// is set (a plain link cannot send it); otherwise the page uses a plain link
+// and the daemon's Content-Disposition names the file.
 export async function downloadBlob(path, filename) {
   const res = await send(path, { headers: headers({ Accept: '*/*' }) });
   if (!res.ok) throw new ApiError(res.status, await problemOf(res));

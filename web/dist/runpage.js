@@ -5,7 +5,7 @@
 // four z_view for several blocks (Figs. 3-5); links to the figure pages.
 // While the job runs everything refreshes in place from what the daemon has
 // written, and only when the daemon says the job changed (its ETag).
-import { poll, result, del, resultPath, downloadBlob } from './api.js';
+import { poll, result, del, resultPath, downloadBlob, getToken } from './api.js';
 import { el, clear, num, when, duration, safeName } from './util.js';
 import { chartPanel, lineOption, fieldMapsOption, fieldRange } from './charts.js';
 import { badge, progressBar, stageText, etaText, speedText, explain, isRunning, isSweepParent, overweightOf, jobLabel, wText } from './jobs-common.js';
@@ -36,7 +36,9 @@ export function mount(view, { id }) {
   const banner = el('div', { id: 'run-banner', role: 'alert', hidden: true });
   // Status: the header (badge, links, buttons) is built once, so focus stays.
   const statusBadge = el('span', {});
-  const fileLink = el('a', { href: resultPath(id, 'file'), id: 'download-h5', hidden: true, onclick: downloadFile }, 'Download HDF5');
+  // A plain link: the daemon names the file (<scene>_<W>_<id8>.h5) and the
+  // browser saves it as it arrives; with a token it has to be fetched.
+  const fileLink = el('a', { href: resultPath(id, 'file'), id: 'download-h5', download: '', hidden: true, onclick: downloadFile }, 'Download HDF5');
   const dismissBtn = el('button', { type: 'button', class: 'danger', hidden: true, onclick: async () => {
     if (!confirm('Dismiss this job? Its files are deleted.')) return;
     try { await del(jobPath); } catch (e) { alert(explain(e)); }
@@ -165,7 +167,7 @@ export function mount(view, { id }) {
     title.textContent = `Run ${[name, Number.isFinite(g.overweight) ? wText(g.overweight) : ''].filter(Boolean).join(' · ') || id}`;
     title.title = id;
     statusBadge.replaceChildren(badge(job.status));
-    fileLink.hidden = parent || job.status !== 'successful';
+    fileLink.hidden = parent || !(job.status === 'successful' || g.result === 'failed');
     dismissBtn.hidden = !isRunning(job);
     figLinks.hidden = false;
     progressBox.replaceChildren(progressBar(job));
@@ -233,9 +235,10 @@ export function mount(view, { id }) {
     };
   }
 
-  // The daemon names every file result.h5: fetch it (with the token, if
-  // any) and save it under the run's name.
+  // With a token the file is fetched (a link cannot send it) and saved under
+  // the run's name; without one the link does it.
   async function downloadFile(ev) {
+    if (!getToken()) return;
     ev.preventDefault();
     const g = (job && job.granary) || {};
     const w = Number.isFinite(g.overweight) ? g.overweight : overweightOf(summary);
