@@ -22,13 +22,25 @@
 #include "granary/result_view.h"
 #include "http.h"
 #include "inputs.h"
+#include "status.h"
 
 typedef struct QueryCtx {
     GrViewQuery q;
     GrError err;
     int failed;
     int csv;
+    unsigned long long hash; /* of the query's keys and values, for the ETag */
 } QueryCtx;
+
+static unsigned long long fnv(unsigned long long h, const void *data, size_t len)
+{
+    const unsigned char *p = data;
+    for (size_t i = 0; i < len; i++) {
+        h ^= p[i];
+        h *= 1099511628211ULL;
+    }
+    return h;
+}
 
 static int apply_query(void *cls, int kind, const char *key, const char *value)
 {
@@ -37,6 +49,8 @@ static int apply_query(void *cls, int kind, const char *key, const char *value)
     if (c->failed) {
         return 0;
     }
+    c->hash = fnv(c->hash, key, strlen(key) + 1);
+    c->hash = fnv(c->hash, value ? value : "", (value ? strlen(value) : 0) + 1);
     if (strcmp(key, "format") == 0) {
         if (value && strcmp(value, "csv") == 0) {
             c->csv = 1;
@@ -105,6 +119,27 @@ static int failed_with_file(const GrdJob *job, const char *path)
     return strcmp(job->status, "failed") == 0 && grd_file_exists(path);
 }
 
+/* A strong ETag of a finished result file's view: the file never changes once
+ * finished, so its identity, size and mtime with the resource and query name
+ * one representation. */
+static void file_etag(const struct stat *st, const char *sub, unsigned long long qhash,
+                      char out[64])
+{
+    unsigned long long h = 1469598103934665603ULL;
+    long long v[5] = {(long long)st->st_ino, (long long)st->st_size, (long long)st->st_mtim.tv_sec,
+                      (long long)st->st_mtim.tv_nsec, (long long)qhash};
+    h = fnv(h, v, sizeof v);
+    h = fnv(h, sub ? sub : "", sub ? strlen(sub) + 1 : 0);
+    snprintf(out, 64, "\"%016llx\"", h);
+}
+
+/* 1 when the request's If-None-Match lists etag or is "*" (RFC 9110 13.1.2). */
+static int etag_matches(const GrdRequest *rq, const char *etag)
+{
+    const char *inm = grd_header(rq, MHD_HTTP_HEADER_IF_NONE_MATCH);
+    return inm && (strstr(inm, etag) != NULL || strcmp(inm, "*") == 0);
+}
+
 static void serve_file(const GrdRequest *rq, GrdResponse *rs, const GrdJob *job, const char *path)
 {
     int fd = strcmp(job->status, "successful") == 0 || failed_with_file(job, path)
@@ -126,6 +161,7 @@ static void serve_file(const GrdRequest *rq, GrdResponse *rs, const GrdJob *job,
     grd_result_filename(job, name, sizeof name);
     snprintf(rs->disposition_buf, sizeof rs->disposition_buf, "attachment; filename=\"%s\"", name);
     rs->disposition = rs->disposition_buf;
+    file_etag(&st, "file", 0, rs->etag);
 }
 
 /* OGC API - Processes results: the outputs keyed by their ids in the process
@@ -205,12 +241,25 @@ int grd_route_results(const GrdRequest *rq, GrdResponse *rs)
     QueryCtx qc;
     memset(&qc, 0, sizeof qc);
     qc.q = gr_view_query_default();
+    qc.hash = 1469598103934665603ULL;
     gr_error_clear(&qc.err);
     MHD_get_connection_values(rq->conn, MHD_GET_ARGUMENT_KIND, query_iter, &qc);
     if (qc.failed) {
         view_error(rq, rs, &qc.err);
         grd_job_free(&job);
         return 1;
+    }
+    /* A finished file's views: the ETag from the file, so an unchanged one is
+     * answered 304 without reading it. A running job's: a hash of the body. */
+    struct stat fst;
+    int finished = strcmp(job.status, "running") != 0 && stat(path, &fst) == 0;
+    if (finished) {
+        file_etag(&fst, sub ? sub : "", qc.hash, rs->etag);
+        if (etag_matches(rq, rs->etag)) {
+            rs->status = 200; /* sent as 304 */
+            grd_job_free(&job);
+            return 1;
+        }
     }
     GrError err;
     gr_error_clear(&err);
@@ -257,6 +306,11 @@ int grd_route_results(const GrdRequest *rq, GrdResponse *rs)
         }
     } else {
         grd_json_links(rs, rq, 200, doc);
+    }
+    if (rs->status != 200) {
+        rs->etag[0] = '\0';
+    } else if (!finished && rs->body) {
+        grd_etag_of(rs->body, rs->len, rs->etag);
     }
     grd_job_free(&job);
     return 1;

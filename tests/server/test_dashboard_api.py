@@ -52,7 +52,7 @@ try:
     grd.check(r.status == 201, f"submit -> 201 ({r.status})")
     job = r.json()["jobID"]
     first = d.get("/jobs")  # while the job is queued or runs
-    final = d.wait(job)
+    final = d.wait(job, timeout=600)  # sanitizer builds are slow
     grd.check(final["status"] == "successful", f"job successful ({final['granary']['error']})")
     h5 = os.path.join(d.job_dir(job), "result.h5")
 
@@ -142,6 +142,50 @@ try:
               "summary derived.discharge_begin_time = /stages/begin_time")
     grd.check(flow["time"] and min(flow["time"]) >= t_plug,
               "the flow's samples are from the discharge (time >= plug removal)")
+
+    # 5. ETags of the result views of a finished job.
+    tags = {}
+    for what, path in (
+            ("results", ""), ("summary", "/summary"), ("flow", "/flow"),
+            ("flow csv", "/flow?format=csv"), ("series", "/series?names=grains_in_silo"),
+            ("series 2", "/series?names=grains_in_silo,discharged"),
+            ("blocks", "/blocks?size=50"), ("field", "/field?name=vz&block=0&size=50"),
+            ("field count", "/field?name=count&block=0&size=50"),
+            ("profile", "/profile?name=vz&z=0.0015&block=0&size=50")):
+        tags[what] = etag_cycle(d, f"/jobs/{job}/results{path}", what)
+    grd.check(len(set(tags.values())) == len(tags),
+              "every resource and query has its own ETag")
+    bad = d.get(f"/jobs/{job}/results/field?name=nope",
+                headers={"If-None-Match": tags["field"] or "-"})
+    grd.check(bad.status == 400 and bad.headers.get("ETag") is None,
+              "a bad query is a 400 without an ETag, whatever If-None-Match says")
+    os.utime(h5, (time.time() + 5, time.time() + 5))  # a changed file changes the tags
+    r = d.get(f"/jobs/{job}/results/flow", headers={"If-None-Match": tags["flow"] or "-"})
+    grd.check(r.status == 200 and r.headers.get("ETag") != tags["flow"],
+              "a touched result file -> 200 with a new ETag")
+
+    # A running job's views: the ETag of the body; an unchanged body -> 304.
+    run = d.submit(scenes.lattice_silo(discharge_time=0.6, seed=5)).json()["jobID"]
+    seen = running_304 = 0
+    t0 = time.time()
+    while time.time() - t0 < 600:
+        st = d.get(f"/jobs/{run}").json()["status"]
+        if st != "running" and st != "accepted":
+            break
+        r = d.get(f"/jobs/{run}/results/blocks?size=50")
+        if st == "running" and r.status == 200 and r.headers.get("ETag"):
+            seen += 1
+            again = d.get(f"/jobs/{run}/results/blocks?size=50",
+                          headers={"If-None-Match": r.headers["ETag"]})
+            grd.check(again.status == 304 or (again.status == 200 and
+                                               again.headers.get("ETag") != r.headers["ETag"]),
+                      "running: the same ETag is never a 200") if seen < 4 else None
+            running_304 += again.status == 304
+        time.sleep(0.05)
+    grd.check(seen > 0 and running_304 > 0,
+              f"a running job's view has an ETag and answers 304 while unchanged "
+              f"({seen} polls, {running_304} x 304)")
+    d.wait(run, timeout=600)
 
 finally:
     rc = d.stop()

@@ -70,8 +70,10 @@ export const get = (path) => request('GET', path);
 export const post = (path, body) => request('POST', path, body);
 export const del = (path) => request('DELETE', path);
 
-// GET with If-None-Match: returns {changed, doc}; doc is the cached one on 304.
+// GET with If-None-Match: returns {changed, doc}; doc is the cached one on 304
+// (callers treat it as read-only). The cache keeps the latest paths only.
 const etags = new Map();
+const ETAG_PATHS = 400;
 export async function poll(path) {
   const cached = etags.get(path);
   const h = headers(cached ? { 'If-None-Match': cached.etag } : {});
@@ -80,7 +82,9 @@ export async function poll(path) {
   if (!res.ok) throw new ApiError(res.status, await problemOf(res));
   const doc = await res.json();
   const etag = res.headers.get('ETag');
+  etags.delete(path);
   if (etag) etags.set(path, { etag, doc });
+  if (etags.size > ETAG_PATHS) etags.delete(etags.keys().next().value);
   return { changed: true, doc };
 }
 
@@ -98,8 +102,8 @@ export function result(jobId, name, params) {
   return get(resultPath(jobId, name, params));
 }
 
-// A result view through poll(): {changed, doc}, 304 while the file is unchanged
-// (when the daemon sends an ETag for views; otherwise always changed).
+// A result view through poll(): {changed, doc}, 304 while the file (or, for a
+// running job, the view) is unchanged.
 export function pollResult(jobId, name, params) {
   return poll(resultPath(jobId, name, params));
 }

@@ -4,12 +4,12 @@
 // block of grains remaining in true aspect (Fig. 2) and the profiles at the
 // four z_view for several blocks (Figs. 3-5); links to the figure pages.
 // While the job runs everything refreshes in place from what the daemon has
-// written, and only when the daemon says the job changed (its ETag).
-import { poll, result, del, resultPath, downloadBlob, getToken } from './api.js';
+// written, and only when the daemon says the job or a view changed (ETags).
+import { poll, result, pollResult, del, resultPath, downloadBlob, getToken } from './api.js';
 import { el, clear, num, when, duration, safeName } from './util.js';
 import { chartPanel, lineOption, fieldMapsOption, fieldRange } from './charts.js';
 import { badge, progressBar, stageText, etaText, speedText, explain, isRunning, isSweepParent, overweightOf, jobLabel, wText } from './jobs-common.js';
-import { FIELD_NAMES, defaultBlockSize, zViews, gridZ0, gridTop, series, notReady, gapPairs, seriesCsv, summaryOf } from './views.js';
+import { FIELD_NAMES, defaultBlockSize, zViews, gridZ0, gridTop, pollSeries, plugTime, notReady, gapPairs, seriesCsv } from './views.js';
 import { inputsOf, sceneNameOf, stash } from './scenes.js';
 import { figureHref, FIGURES } from './figures.js';
 
@@ -274,20 +274,29 @@ export function mount(view, { id }) {
   }
 
   // ---- results ----------------------------------------------------------
+  let resultsSeq = 0;
   async function refreshResults() {
     if (stopped || (job && isSweepParent(job))) return;
     resultsDirty = false;
     try {
-      summary = await summaryOf(id);
-      renderSummary();
+      const my = ++resultsSeq;
+      const s = await pollResult(id, 'summary');
+      if (my !== resultsSeq) { // a later refresh (the final one) is under way
+        if (s.changed) drawn.summary = ''; // and this answer took the change
+        return;
+      }
+      summary = s.doc;
+      // "live" or "final" depends on the job's state too
+      const state = `${isRunning(job)}`;
+      if (s.changed || drawn.summary !== state) { renderSummary(); drawn.summary = state; }
+      if (job && job.status === 'failed') renderBanner('What it measured before it stopped is shown below (partial results).');
       const n0 = summary.packing && summary.packing.grains;
       if (!userSize && (blockSize === null || (!sizeFromPacking && Number.isFinite(n0)))) {
         blockSize = defaultBlockSize(n0);
         sizeFromPacking = Number.isFinite(n0);
         sizeInput.value = String(blockSize);
       }
-      await Promise.all([drawFlow(), drawSeries(), refreshBlocks(false)]);
-      if (job && job.status === 'failed') renderBanner('What it measured before it stopped is shown below (partial results).');
+      await Promise.all([drawFlow(my), drawSeries(my), refreshBlocks(false)]);
     } catch (e) {
       if (notReady(e)) {
         const msg = !job || isRunning(job) ? 'No result file yet (the run has not started writing).'
@@ -340,24 +349,29 @@ export function mount(view, { id }) {
         row('Outcome', final ? (d.status || '–') : 'running'))));
   }
 
+  // What this page drew already: an unchanged view (304) is not redrawn.
+  const drawn = { summary: '', flow: false, series: false };
   let t0Plug = null;
-  async function drawFlow() {
-    const f = await result(id, 'flow', { max_points: 3000 }).catch((e) => {
-      if (JSON.stringify((e && e.problem) || {}).includes('max_points')) return result(id, 'flow');
-      throw e;
-    });
-    t0Plug = f.time && f.time.length ? f.time[0] : null;
+  async function drawFlow(my) {
+    const { changed, doc: f } = await pollResult(id, 'flow', { max_points: 3000 });
+    if (my !== resultsSeq) { if (changed) drawn.flow = false; return; }
+    t0Plug = plugTime(f);
+    if (!changed && drawn.flow) return;
     const Ds = 2 * summary.geometry.silo_radius;
     const data = gapPairs(f.height, f.rate_over_beverloo, null, (h) => h / Ds);
     if (!data.length) { flow.setStatus('no discharge yet'); return; }
+    drawn.flow = true;
     flow.set(lineOption({ xName: 'h / Ds', yName: 'Q / Q_B', legend: false,
       series: [{ name: 'Q/Q_B', data }], markLines: [{ yAxis: 1, name: 'Q = Q_B' }] }));
     if (!summary.finished) flow.setStatus('live');
   }
 
-  async function drawSeries() {
-    const s = await series(id, ['bottom_pressure', 'grains_in_silo', 'discharged']);
+  async function drawSeries(my) {
+    const { changed, doc: s } = await pollSeries(id, ['bottom_pressure', 'grains_in_silo', 'discharged']);
+    if (my !== resultsSeq) { if (changed) drawn.series = false; return; }
+    if (!changed && drawn.series) return;
     if (!s.time || !s.time.length) { pressure.setStatus('no samples yet'); return; }
+    drawn.series = true;
     const plug = t0Plug !== null ? [{ xAxis: t0Plug, name: 'plug removed' }] : [];
     pressure.set(lineOption({ xName: 't (s)', yName: 'P (Pa)', legend: false, markLines: plug,
       series: [{ name: 'bottom pressure', data: gapPairs(s.time, s.bottom_pressure) }] }));
@@ -371,7 +385,7 @@ export function mount(view, { id }) {
   const chosenBlocks = new Set();
   let userPicked = false; // until the user ticks a box, the default spread follows new blocks
   async function refreshBlocks(force) {
-    const doc = await result(id, 'blocks', { size: blockSize });
+    const { doc } = await pollResult(id, 'blocks', { size: blockSize });
     const list = (doc.blocks || []).filter((b) => b.snapshots > 0);
     const sig = `${blockSize}:${list.map((b) => `${b.index}.${b.snapshots}`).join(',')}`;
     if (!force && sig === blockSig) return;
