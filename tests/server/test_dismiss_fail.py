@@ -47,7 +47,9 @@ try:
     grd.check("UNSTABLE" in fail["message"].upper() or "unstable" in fail["message"],
               "message names the engine status")
     res = d.get(f"/jobs/{fail['jobID']}/results")
-    grd.check(res.status == 200 and res.json()["summary"]["outcome"]["status"] == "failed",
+    grd.check(res.status == 200 and "summary" in res.json(), "failed job: its outputs are listed")
+    res = d.get(f"/jobs/{fail['jobID']}/results/summary")
+    grd.check(res.status == 200 and res.json()["outcome"]["status"] == "failed",
               "failed job: its partial results are served, their outcome failed "
               "(test_failed_run.py checks them in detail)")
 

@@ -157,9 +157,11 @@ try:
                   "daemon: result file kept, checkpoints removed")
 
         res = d.get(f"/jobs/{job}/results")
-        grd.check(res.status == 200, f"daemon: results document 200 (got {res.status})")
+        grd.check(res.status == 200 and "summary" in res.json(),
+                  f"daemon: results document 200 with the summary output (got {res.status})")
+        res = d.get(f"/jobs/{job}/results/summary")
         if res.status == 200:
-            s = res.json()["summary"]
+            s = res.json()
             o = s.get("outcome", {})
             grd.check(o.get("status") == "failed" and o.get("partial") is True and
                       o.get("stage") == "discharge" and o.get("code") == "unstable" and
