@@ -475,8 +475,14 @@ async function main() {
       await shot(page, '08-failed-run');
     }
 
-    // Figure pages for the sweep: each drawn as the paper draws it.
-    const okSums = await Promise.all(okKids.map((j) => api(d.base, `/jobs/${j.jobID}/results/summary`)));
+    // Figure pages for the sweep: each drawn as the paper draws it. The runs
+    // drawn are those with a discharge (a failed run keeps its result file;
+    // one that failed before its discharge answers an empty flow).
+    const kidFlows = await Promise.all(kidJobs.map((j) => fetch(`${d.base}/jobs/${j.jobID}/results/flow?max_points=50`)
+      .then((r) => (r.ok ? r.json() : null)).catch(() => null)));
+    const disKids = kidJobs.filter((j, i) => kidFlows[i] && kidFlows[i].time.length > 0 && kidFlows[i].discharge_begin_time !== null);
+    const noDisKids = kidJobs.filter((j) => j.status === 'failed' && !disKids.includes(j));
+    const okSums = await Promise.all(disKids.map((j) => api(d.base, `/jobs/${j.jobID}/results/summary`)));
     const Ds = 2 * okSums[0].geometry.silo_radius;
     const R = okSums[0].geometry.silo_radius;
     const figPage = async (fig, extra = '') => {
@@ -489,9 +495,19 @@ async function main() {
     const flowKid = await api(d.base, `/jobs/${f1a.fig.jobs[0]}/results/flow?max_points=3000`);
     const s0 = f1a.fig.series[0].data;
     const dx = Math.max(...s0.map(([x], i) => Math.abs(x - flowKid.height[i] / Ds)));
-    check(f1a.fig.series.length === okKids.length && dx <= 1e-12, `Fig. 1a: one curve per W against h/Ds (${f1a.fig.series.map((s) => s.name).join(', ')}; max diff ${dx})`);
+    check(f1a.fig.series.length === disKids.length && dx <= 1e-12, `Fig. 1a: one curve per W against h/Ds (${f1a.fig.series.map((s) => s.name).join(', ')}; max diff ${dx})`);
     check(f1a.opt.xAxis[0].name === 'h / Ds' && f1a.fig.marks.filter((m) => m.xAxis !== undefined).length >= 2,
       `Fig. 1a: vertical lines at the h_fill (${f1a.fig.marks.map((m) => m.name).join(', ')})`);
+    const figWarn = await page.textContent('#fig-warn');
+    check(noDisKids.every((j) => figWarn.includes(j.jobID.slice(0, 8)) && figWarn.includes('failed before its discharge') &&
+      figWarn.includes(j.granary.error.slice(0, 30))) && f1a.fig.jobs.every((id) => !noDisKids.some((j) => j.jobID === id)),
+    `Fig. 1a: ${noDisKids.length} run(s) that failed before the discharge drawn as no curve, named in the banner ("${figWarn.slice(0, 120)}…")`);
+    const partKids = disKids.filter((j) => j.status === 'failed');
+    if (partKids.length) {
+      const names = f1a.opt.series.filter((x) => x.lineStyle && x.lineStyle.type === 'dashed').map((x) => x.name);
+      check(names.length === partKids.length && names.every((n) => n.endsWith('(failed)')),
+        `Fig. 1a: a run that failed during its discharge is drawn dashed, "(failed)" in its legend (${names.join(', ')})`);
+    }
     await shot(page, 'fig-1a');
     const f1b = await figPage('1b');
     const firstT = f1b.fig.series.map((s) => (s.data[0] || [NaN])[0]);
@@ -538,7 +554,7 @@ async function main() {
     await shot(page, 'fig-3-narrow');
     await page.setViewportSize({ width: 1280, height: 900 });
 
-    // Compare: one curve per successful child, h'(W) from the summaries.
+    // Compare: one curve per child with a discharge, h'(W) from the summaries.
     await page.goto(`${d.base}/#/compare?jobs=${parent}`);
     await page.waitForSelector('#panel-cmp-profile-0[data-ready="1"]', { timeout: 60000 });
     const cmp2 = await page.evaluate(() => {
@@ -546,8 +562,11 @@ async function main() {
       const o = window.__granaryCharts['cmp-onset'].getOption();
       return { flows: f.series.length, xType: o.xAxis[0].type, onset: o.series[0].data };
     });
-    check(cmp2.flows === okKids.length, `compare page: one flow curve per child with results (${cmp2.flows})`);
-    const wantOnset = okKids.map((j, i) => [j.granary.overweight, okSums[i].derived.onset_height])
+    check(cmp2.flows === disKids.length, `compare page: one flow curve per child with a discharge (${cmp2.flows})`);
+    const cmpWarn = await page.textContent('#cmp-warn');
+    check(noDisKids.every((j) => cmpWarn.includes(j.jobID.slice(0, 8)) && cmpWarn.includes('failed before its discharge')),
+      `compare page: the run that failed before its discharge is named in the banner ("${cmpWarn.slice(0, 120)}…")`);
+    const wantOnset = disKids.map((j, i) => [j.granary.overweight, okSums[i].derived.onset_height])
       .filter(([w, h]) => w > 0 && Number.isFinite(h)).sort((a, b) => a[0] - b[0]);
     check(cmp2.xType === 'log', 'h\' is plotted against W on a log axis');
     check(JSON.stringify([...cmp2.onset].sort((a, b) => a[0] - b[0])) === JSON.stringify(wantOnset),

@@ -199,3 +199,35 @@ export function seriesCsv(option, xName, yName) {
   for (const s of (option && option.series) || []) for (const [x, y] of s.data) rows.push([s.name, x, y]);
   return { header: ['series', xName, yName], rows };
 }
+
+// Whether each run has a discharge to plot, and whether it ended early:
+// sets r.flow0 (a short flow view, or null), r.discharged (its flow has
+// samples: a run that failed before its discharge answers empty arrays and a
+// null discharge_begin_time) and r.partial (it failed or was interrupted, so
+// its curves are what it measured, drawn dashed). Runs without a summary are
+// not discharged.
+export async function markDischarges(runs) {
+  await Promise.all(runs.map(async (r) => {
+    r.flow0 = r.summary ? await result(r.job.jobID, 'flow', { max_points: 50 }).catch(() => null) : null;
+    r.discharged = !!(r.flow0 && Array.isArray(r.flow0.time) && r.flow0.time.length > 0 && plugTime(r.flow0) !== null);
+    const out = (r.summary && r.summary.outcome) || {};
+    r.partial = r.job.status === 'failed' || r.job.status === 'dismissed' || out.status === 'failed' || out.status === 'interrupted';
+  }));
+  return runs;
+}
+
+// The engine's error of a run that ended early, or ''.
+export function runError(r) {
+  const g = (r.job && r.job.granary) || {};
+  const out = (r.summary && r.summary.outcome) || {};
+  return g.error || out.error || r.job.message || '';
+}
+
+// What the failed-runs banner says of a run (null when nothing is wrong).
+export function runProblem(r) {
+  const err = runError(r) || 'no message';
+  if (!r.summary) return r.job.status === 'failed' ? `failed: ${err} — no results kept` : `no results: ${r.error ? r.error.message || r.error : 'none yet'}`;
+  if (!r.discharged) return r.partial ? `failed before its discharge: ${err}` : 'no discharge measured yet';
+  if (r.partial) return `${r.job.status === 'dismissed' ? 'interrupted' : 'failed'} during its discharge: ${err} — what it measured is drawn dashed`;
+  return null;
+}

@@ -9,7 +9,7 @@ import { listJobs, result, poll } from './api.js';
 import { el, clear, num } from './util.js';
 import { chartPanel, lineOption, fieldMapsOption, fieldRange } from './charts.js';
 import { explain, jobLabel, curveLabel, badge, isRunning, NOT_DISMISSED } from './jobs-common.js';
-import { FIELD_NAMES, defaultBlockSize, zViews, gridZ0, gridTop, series, gapPairs, seriesCsv, loadRuns } from './views.js';
+import { FIELD_NAMES, defaultBlockSize, zViews, gridZ0, gridTop, series, gapPairs, seriesCsv, loadRuns, markDischarges, runProblem } from './views.js';
 import { figureHref } from './figures.js';
 
 const POLL_MS = 5000;
@@ -25,8 +25,12 @@ export function mount(view, params) {
   const ids = (params.get('jobs') || '').split(',').map((s) => s.trim()).filter(Boolean);
   const picker = el('div', { class: 'panel', id: 'compare-picker' });
   const info = el('div', { class: 'muted', id: 'cmp-info', role: 'status' });
-  const names = () => runs.filter((r) => r.summary).map((r) => jobLabel(r.job, r.summary)).join('; ');
-  const stem = (what) => () => `compare_${what}_${runs.filter((r) => r.summary).map((r) => (r.w > 0 ? `W${num(r.w, 3)}` : r.w === 0 ? 'free' : r.job.jobID.slice(0, 8))).join('-')}`;
+  const warn = el('div', { class: 'errors', id: 'cmp-warn', role: 'alert' });
+  // the runs drawn: those with a discharge (one that failed before it is
+  // listed under the banner instead)
+  const usable = () => runs.filter((r) => r.summary && r.discharged);
+  const names = () => usable().map((r) => jobLabel(r.job, r.summary)).join('; ');
+  const stem = (what) => () => `compare_${what}_${usable().map((r) => (r.w > 0 ? `W${num(r.w, 3)}` : r.w === 0 ? 'free' : r.job.jobID.slice(0, 8))).join('-')}`;
   const meta = (title, what, lines = () => []) => () => ({ title: typeof title === 'function' ? title() : title, lines: [`runs: ${names()}`, ...lines()], stem: stem(what)() });
   const flow = chartPanel('cmp-flow', 'Q/Q_B against column height h/Ds', {
     csv: () => seriesCsv(flow.chart && flow.chart.getOption(), 'h/Ds', 'Q/Q_B'), meta: meta('Q/Q_B against h/Ds', 'flow'),
@@ -63,7 +67,7 @@ export function mount(view, params) {
     profilesGrid);
   const figLinks = el('div', { class: 'controls', id: 'cmp-figures' });
 
-  view.append(el('h2', {}, 'Compare runs'), picker, info, figLinks,
+  view.append(el('h2', {}, 'Compare runs'), picker, info, warn, figLinks,
     el('div', { class: 'grid' }, flow.panel, pressure.panel, onset.panel), profilesBox, fields.panel);
 
   let runs = []; // {job, summary, label, w}
@@ -96,14 +100,18 @@ export function mount(view, params) {
   async function load() {
     if (!ids.length) { info.textContent = 'Pick runs above (or open a sweep\'s parent job).'; return; }
     info.textContent = 'Loading…';
-    runs = await loadRuns(ids);
-    for (const r of runs) r.label = curveLabel(r.job, r.summary);
-    const missing = runs.filter((r) => !r.summary);
-    info.textContent = `${runs.length} run(s)` + (missing.length ? ` · no results: ${missing.map((r) => `${jobLabel(r.job)} (${r.job.status})`).join(', ')}` : '');
+    runs = await markDischarges(await loadRuns(ids));
+    for (const r of runs) r.label = `${curveLabel(r.job, r.summary)}${r.partial ? ' (failed)' : ''}`;
+    info.textContent = `${runs.length} run(s)`;
+    clear(warn);
+    for (const r of runs) {
+      const why = runProblem(r);
+      if (why) warn.append(el('div', { 'data-job': r.job.jobID }, `${jobLabel(r.job, r.summary)} ${why}`));
+    }
     clear(figLinks).append('Paper figures for these runs: ',
       ...[['1a', 'Fig. 1a'], ['1b', 'Fig. 1b'], ['2', 'Fig. 2'], ['3', 'Fig. 3'], ['4', 'Fig. 4'], ['5', 'Fig. 5']]
         .map(([f, t]) => el('a', { href: figureHref(f, ids) }, t)));
-    const ok = runs.filter((r) => r.summary);
+    const ok = usable();
     if ((!sizeInput.value || sizeInput.dataset.auto === '1') && ok.length) {
       const n0 = ok[0].summary.packing && ok[0].summary.packing.grains;
       sizeInput.value = String(defaultBlockSize(n0));
@@ -114,7 +122,7 @@ export function mount(view, params) {
   }
 
   async function refreshBlocks() {
-    const ok = runs.filter((r) => r.summary);
+    const ok = usable();
     await Promise.all(ok.map(async (r) => {
       try {
         r.blocks = ((await result(r.job.jobID, 'blocks', { size: blockSize() })).blocks || []).filter((b) => b.snapshots > 0);
@@ -134,12 +142,12 @@ export function mount(view, params) {
   async function drawFlow(ok) {
     const docs = await Promise.all(ok.map((r) => result(r.job.jobID, 'flow').catch(() => null)));
     flow.set(lineOption({ xName: 'h / Ds', yName: 'Q / Q_B', markLines: [{ yAxis: 1, name: 'Q = Q_B' }],
-      series: ok.map((r, i) => ({ name: r.label, data: docs[i] ? gapPairs(docs[i].height, docs[i].rate_over_beverloo, null, (h) => h / (2 * r.summary.geometry.silo_radius)) : [] })) }));
+      series: ok.map((r, i) => ({ name: r.label, data: docs[i] ? gapPairs(docs[i].height, docs[i].rate_over_beverloo, null, (h) => h / (2 * r.summary.geometry.silo_radius)) : [], dashed: r.partial })) }));
   }
   async function drawPressure(ok) {
     const docs = await Promise.all(ok.map((r) => series(r.job.jobID, ['bottom_pressure']).catch(() => null)));
     pressure.set(lineOption({ xName: 't (s)', yName: 'P (Pa)',
-      series: ok.map((r, i) => ({ name: r.label, data: docs[i] ? gapPairs(docs[i].time, docs[i].bottom_pressure) : [] })) }));
+      series: ok.map((r, i) => ({ name: r.label, data: docs[i] ? gapPairs(docs[i].time, docs[i].bottom_pressure) : [], dashed: r.partial })) }));
   }
   function drawOnset(ok) {
     const data = ok.filter((r) => r.w > 0 && Number.isFinite(r.summary.derived && r.summary.derived.onset_height))
@@ -162,13 +170,13 @@ export function mount(view, params) {
   }
   const hLabel = (k) => {
     const b = blockList.find((x) => x.index === k);
-    const ref = runs.find((r) => r.summary);
+    const ref = usable()[0];
     return b && Number.isFinite(b.height) && ref ? `h/Ds ≈ ${num(b.height / (2 * ref.summary.geometry.silo_radius), 3)}` : `block #${k}`;
   };
 
   let profileShape = '';
   async function drawProfiles() {
-    const ok = runs.filter((r) => r.summary);
+    const ok = usable();
     if (!ok.length) return;
     const [kind, title, yName, name, scaled, sign] = PROFILE_KINDS.find((k) => k[0] === kindSel.value);
     const views = zViews(ok[0].summary);
@@ -217,14 +225,14 @@ export function mount(view, params) {
       }));
       if (stopped) return;
       panel.set(lineOption({ xName: 'r / R', yName, xMin: 0, xMax: 1,
-        series: ok.map((r, j) => ({ name: r.label, data: docs[j] ? gapPairs(docs[j].r, docs[j].values, docs[j].count, (x) => x / r.summary.geometry.silo_radius, (y) => sign * y) : [] })) }));
+        series: ok.map((r, j) => ({ name: r.label, data: docs[j] ? gapPairs(docs[j].r, docs[j].values, docs[j].count, (x) => x / r.summary.geometry.silo_radius, (y) => sign * y) : [], dashed: r.partial })) }));
       Object.assign(panel.panel.dataset, { kind, y: yName, title, block: String(block), size: String(size), ready: '1' });
       panel.setStatus(missing.length ? `missing: ${missing.join('; ')}` : title, missing.length > 0);
     }));
   }
 
   async function drawFields() {
-    const ok = runs.filter((r) => r.summary);
+    const ok = usable();
     if (!ok.length) return;
     const name = fieldSel.value;
     const block = chosenBlocks()[0];

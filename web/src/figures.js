@@ -16,7 +16,7 @@ import { el, clear, num, safeName } from './util.js';
 import { chartPanel, gridOption, lineOption, fieldMapsOption, fieldRange, PALETTE, refLines, niceRange } from './charts.js';
 import { explain, curveLabel, jobLabel, badge } from './jobs-common.js';
 import { sceneNameOf } from './scenes.js';
-import { defaultBlockSize, gridZ0, series, gapPairs, loadRuns, columnHeight, pool, figurePlanes, plugTime } from './views.js';
+import { defaultBlockSize, gridZ0, series, gapPairs, loadRuns, columnHeight, pool, figurePlanes, plugTime, markDischarges, runProblem } from './views.js';
 
 export const FIGURES = [
   ['1a', 'Fig. 1a', 'Flow rate against column height'],
@@ -26,6 +26,8 @@ export const FIGURES = [
   ['4', 'Fig. 4', 'v_z(r) through the discharge'],
   ['5', 'Fig. 5', 'radial speed through the discharge'],
 ];
+// A run's legend entry: "(failed)" when it ended early.
+const runName = (r) => `${curveLabel(r.job, r.summary)}${r.partial ? ' (failed)' : ''}`;
 const HF_COLOURS = ['#1b9e77', '#d95f02', '#7570b3', '#e7298a', '#66a61e', '#e6ab02'];
 const figures = (window.__granaryFigures = window.__granaryFigures || {});
 
@@ -72,8 +74,10 @@ export function mount(view, { fig = '1a', params }) {
 
   // ---- shared context ---------------------------------------------------
   async function context(ids, params) {
-    const runs = await loadRuns(ids);
-    const ok = runs.filter((r) => r.summary);
+    const runs = await markDischarges(await loadRuns(ids));
+    // only runs with a discharge are drawn (one that failed before it has
+    // empty flow arrays and no plug time: it is listed under the banner)
+    const ok = runs.filter((r) => r.summary && r.discharged);
     const ref = ok[0] ? ok[0].summary : null;
     const geo = ref ? {
       d: ref.geometry.grain_diameter, D: 2 * ref.geometry.orifice_radius, Ds: 2 * ref.geometry.silo_radius,
@@ -129,13 +133,10 @@ export function mount(view, { fig = '1a', params }) {
   function renderInfo(ctx) {
     clear(info).append(`${ctx.runs.length} run(s): `, ...ctx.runs.flatMap((r, i) => [i ? ', ' : '',
       el('a', { href: `#/run/${encodeURIComponent(r.job.jobID)}` }, jobLabel(r.job, r.summary)), ' ', badge(r.job.status)]));
-    const bad = ctx.runs.filter((r) => r.job.status === 'failed' || !r.summary);
     clear(warn);
-    for (const r of bad) {
-      const why = r.job.status === 'failed'
-        ? `failed: ${(r.job.granary && r.job.granary.error) || r.job.message || 'no message'}${r.summary ? ' — its partial results are drawn' : ' — no results kept'}`
-        : `no results: ${explain(r.error)}`;
-      warn.append(el('div', {}, `${jobLabel(r.job, r.summary)} ${why}`));
+    for (const r of ctx.runs) {
+      const why = r.summary ? runProblem(r) : (r.job.status === 'failed' ? runProblem(r) : `no results: ${explain(r.error)}`);
+      if (why) warn.append(el('div', { 'data-job': r.job.jobID }, `${jobLabel(r.job, r.summary)} ${why}`));
     }
   }
 
@@ -192,7 +193,7 @@ export function mount(view, { fig = '1a', params }) {
     const { ok, geo } = ctx;
     const paper = units === 'paper';
     const docs = await Promise.all(ok.map((r) => result(r.job.jobID, 'flow', { max_points: 3000 }).catch(() => null)));
-    const series = ok.map((r, i) => ({ name: curveLabel(r.job, r.summary), color: PALETTE[i % PALETTE.length],
+    const series = ok.map((r, i) => ({ name: runName(r), color: PALETTE[i % PALETTE.length], dashed: r.partial,
       data: docs[i] ? gapPairs(docs[i].height, paper ? docs[i].rate_over_beverloo : docs[i].rate, null,
         (h) => (paper ? h / geo.Ds : h)) : [] }));
     const marks = ctx.hfill.map((hf) => ({ xAxis: paper ? hf.hDs : hf.h, name: hLabel(ctx, hf) }));
@@ -224,7 +225,7 @@ export function mount(view, { fig = '1a', params }) {
         return b && t0 !== null ? { name: '', value: (b.time_min + b.time_max) / 2 - t0 } : null;
       }).filter(Boolean);
       const colour = PALETTE[i % PALETTE.length];
-      return { name: curveLabel(r.job, r.summary), color: colour, data,
+      return { name: runName(r), color: colour, data, dashed: r.partial,
         markLine: lines.length ? { ...refLines(lines, { axis: 'xAxis', color: colour }), label: { show: false } } : undefined };
     });
     const onset = ok.filter((r) => r.w > 0 && r.summary.derived && Number.isFinite(r.summary.derived.onset_height))
@@ -269,7 +270,7 @@ export function mount(view, { fig = '1a', params }) {
     const panels = cells.map((c, i) => ({
       doc: docs[i] && !docs[i].error ? docs[i] : null,
       empty: docs[i] && docs[i].error ? (docs[i].error.status === 400 ? 'not reached' : explain(docs[i].error)) : '',
-      title: curveLabel(c.r.job, c.r.summary),
+      title: runName(c.r),
     }));
     const groups = ctx.hfill.map((hf, j) => ({ title: hLabel(ctx, hf), first: j * shown.length, span: shown.length }));
     const range = fieldRange(panels.map((x) => x.doc));
@@ -301,7 +302,7 @@ export function mount(view, { fig = '1a', params }) {
     const docs = await pool(jobs, 6, (j) => (!ctx.reached(j.r, j.hf) ? null : result(j.r.job.jobID, 'profile', { name: 'vz', z: geo.z0 + j.pl.h,
       block: ctx.blockFor(j.r, j.hf), size: ctx.size, scaled: j.scaled ? 'true' : undefined }).catch(() => null)));
     const fx = (x) => (paper ? x / geo.R : x);
-    const curve = (j, doc, i) => ({ name: curveLabel(j.r.job, j.r.summary), color: PALETTE[ok.indexOf(j.r) % PALETTE.length],
+    const curve = (j, doc, i) => ({ name: runName(j.r), color: PALETTE[ok.indexOf(j.r) % PALETTE.length], dashed: j.r.partial,
       data: doc ? gapPairs(doc.r, doc.values, doc.count, fx) : [], idx: i });
     const cells = [];
     const readback = [];
@@ -365,7 +366,7 @@ export function mount(view, { fig = '1a', params }) {
         const doc = docs[i];
         const data = doc ? gapPairs(doc.r, doc.values, doc.count, fx, fy) : [];
         readback.push({ job: r.job.jobID, plane: pl.key, z: geo.z0 + pl.h, block: ctx.blockFor(r, hf), size: ctx.size, data, sign: radial ? -1 : 1 });
-        return { name: hLabel(ctx, hf), color: HF_COLOURS[hi % HF_COLOURS.length], data };
+        return { name: hLabel(ctx, hf), color: HF_COLOURS[hi % HF_COLOURS.length], data, dashed: r.partial };
       }).filter((s) => s.data.some((x) => x[1] !== null));
       cells.push({ series, xName: paper ? 'r / R' : 'r (m)', yName, xMin: 0, xMax: paper ? 1 : geo.R,
         empty: series.length ? '' : 'no grains at this plane (above the column)',
@@ -380,7 +381,7 @@ export function mount(view, { fig = '1a', params }) {
         rows: cells.flatMap((c, ci) => c.series.flatMap((s) => s.data.map(([x, y]) => [planes[Math.floor(ci / cols.length)].label, curveLabel(cols[ci % cols.length].job), s.name, x, y]))) }) });
     p.render((w) => {
       const k = w < 560 ? 1 : cols.length;
-      const cellsN = cells.map((c, ci) => ({ ...c, title: k === 1 ? `${planes[Math.floor(ci / cols.length)].label} · ${curveLabel(cols[ci % cols.length].job)}` : '' }));
+      const cellsN = cells.map((c, ci) => ({ ...c, title: k === 1 ? `${planes[Math.floor(ci / cols.length)].label} · ${runName(cols[ci % cols.length])}` : '' }));
       // one y range per row
       for (let pi = 0; pi < planes.length; pi++) {
         let lo = Infinity; let hi = -Infinity;
@@ -389,7 +390,7 @@ export function mount(view, { fig = '1a', params }) {
         for (let c = 0; c < cols.length; c++) Object.assign(cellsN[pi * cols.length + c], { yMin: nr.min, yMax: nr.max, yStep: nr.step });
       }
       return gridOption({ cells: cellsN, cols: k, width: w, cellHeight: 220,
-        colTitles: k > 1 ? cols.map((r) => curveLabel(r.job, r.summary)) : null,
+        colTitles: k > 1 ? cols.map(runName) : null,
         rowTitles: k > 1 ? planes.map((x) => x.label.replace('z = ', '')) : null });
     });
     rememberFigure({ curves: readback, planes: planes.map((x) => x.key), hfill: ctx.hfill, columns: cols.map((r) => r.job.jobID) });
