@@ -5,7 +5,7 @@ import { dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { gunzipSync } from 'node:zlib';
 import { toCsv, num, niceRange } from '../../web/src/util.js';
-import { defaultBlockSize, zViews, gridZ0, gridTop, pairs, seriesCsv, gapPairs, figurePlanes, columnHeight } from '../../web/src/views.js';
+import { defaultBlockSize, zViews, gridZ0, gridTop, pairs, seriesCsv, gapPairs, figurePlanes, columnHeight, runProblem } from '../../web/src/views.js';
 import { overweightOf, stageText, speedText, smoothEta } from '../../web/src/jobs-common.js';
 
 let checks = 0;
@@ -79,6 +79,17 @@ const stale = readdirSync(join(web, 'src')).filter((f) => {
     return true;
   }
 });
+// The failed-runs banner: a run with no discharge is named with its error.
+const failedJob = { jobID: 'f', status: 'failed', granary: { error: 'stage settle_piston: overlap' } };
+check(runProblem({ job: failedJob, summary: {}, discharged: false, partial: true }) === 'failed before its discharge: stage settle_piston: overlap',
+  'a run that failed before its discharge: "failed before its discharge: <error>"');
+check(/^failed during its discharge: stage settle_piston: overlap — what it measured is drawn dashed$/.test(runProblem({ job: failedJob, summary: {}, discharged: true, partial: true })),
+  'a run that failed during its discharge: drawn dashed, said so');
+check(runProblem({ job: { jobID: 's', status: 'successful' }, summary: {}, discharged: true, partial: false }) === null,
+  'a successful run with a discharge: nothing in the banner');
+check(runProblem({ job: { jobID: 'd', status: 'dismissed' }, summary: { outcome: { status: 'interrupted' } }, discharged: true, partial: true }).startsWith('interrupted during its discharge'),
+  'an interrupted run: "interrupted during its discharge"');
+
 check(stale.length === 0, `web/dist matches web/src (run npm run build in web/)${stale.length ? `: stale ${stale.join(', ')}` : ''}`);
 const vendored = readFileSync(join(web, 'dist', 'echarts.min.js'), 'utf8');
 const pinned = JSON.parse(readFileSync(join(web, 'package-lock.json'), 'utf8')).packages['node_modules/echarts'].version;
