@@ -457,10 +457,9 @@ int grd_store_list(GrdStore *s, const char *status, const char *owner, long limi
                            "SELECT " JOB_COLUMNS " FROM jobs WHERE " STATUS_IN
                            " AND (?4 IS NULL OR owner = ?4) ORDER BY seq DESC LIMIT ?2 OFFSET ?3",
                            -1, &st, NULL) == SQLITE_OK &&
-        sqlite3_prepare_v2(s->r,
-                           "SELECT count(*) FROM jobs WHERE " STATUS_IN
-                           " AND (?2 IS NULL OR owner = ?2)",
-                           -1, &ct, NULL) == SQLITE_OK) {
+        sqlite3_prepare_v2(
+            s->r, "SELECT count(*) FROM jobs WHERE " STATUS_IN " AND (?2 IS NULL OR owner = ?2)",
+            -1, &ct, NULL) == SQLITE_OK) {
         sqlite3_bind_text(st, 1, status, -1, SQLITE_TRANSIENT);
         sqlite3_bind_int64(st, 2, limit);
         sqlite3_bind_int64(st, 3, offset);

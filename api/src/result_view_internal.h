@@ -74,7 +74,7 @@ typedef struct RvFlow {
     double *time, *rate, *height; /* n each */
     double beverloo_rate, steady_rate, onset_height, discharge_time;
     double onset_time, plateau_level, plateau_noise;
-    double window; /* s, of the rate */
+    double window;               /* s, of the rate */
     double discharge_begin_time; /* /stages/begin_time of the discharge (plug removal); NaN: none */
     int has_plateau;
     int from_derived;
