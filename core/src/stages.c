@@ -262,8 +262,13 @@ static int piston_at_rest(const GrSim *sim)
  * the piston to rest in a few GR_PISTON_BRAKE_TIME. */
 #define PISTON_REST_MAX_TIME 0.5
 /* The brake also comes on once the piston's face is this many grain diameters
- * above the base: the last layer, under which no column is left. */
+ * above the base (the last layer, under which no column is left), or, within
+ * the last few layers, once the piston moves up faster than this (m/s):
+ * thrown back by the residual heap. Higher up a light piston can be knocked
+ * up by the column's own grains, which is physics to keep. */
 #define PISTON_LAST_LAYER 1.5
+#define PISTON_LAST_LAYERS 4.0
+#define PISTON_BOUNCE_SPEED 5e-3
 
 /* Whether the stage has run for `limit` seconds at clock t. */
 static int time_up(const GrSim *sim, double limit, double t)
@@ -356,12 +361,17 @@ static const char *stage_condition(GrSim *sim, int *timeout, GrError *err, GrSta
             run->in_silo = in;
             if (in <= st->grains_left)
                 return "condition";
+            const double above = sim->piston.z - sim->silo.base_z;
+            const double dg = sim->silo.grain_diameter;
             if (run->rest_t0 < 0.0 && sim->piston.active &&
-                sim->piston.z - sim->silo.base_z < PISTON_LAST_LAYER * sim->silo.grain_diameter) {
-                /* the piston is down on the last layer: no column is left,
-                 * and landing unbraked a heavy piston crushes the few grains
-                 * under it past what the contact law describes (114 W_D on a
-                 * 12 d silo drove one through the plate) */
+                (above < PISTON_LAST_LAYER * dg ||
+                 (above < PISTON_LAST_LAYERS * dg && sim->piston.v > PISTON_BOUNCE_SPEED))) {
+                /* the piston is down on the last layer, or thrown back up by
+                 * what is left (while the column flows it only ever comes
+                 * down): landing and bouncing unbraked, a heavy piston
+                 * crushes the few grains under it past what the contact law
+                 * describes (114 W_D on a 12 d silo, bouncing on its last
+                 * 300 grains at 0.1 m/s, drove one through the plate) */
                 run->rest_t0 = run->time;
                 sim->piston.brake = 1;
             }
