@@ -168,11 +168,18 @@ static void attr_s(hid_t f, const char *obj, const char *name, char *buf, size_t
     CHECK(a >= 0, "attribute %s of %s", name, obj);
     if (a < 0)
         return;
+    /* H5MD readers (MDAnalysis through h5py) want variable-length UTF-8 */
     hid_t t = H5Aget_type(a);
-    CHECK(H5Tis_variable_str(t) == 0, "%s is fixed-length", name);
+    CHECK(H5Tget_class(t) == H5T_STRING && H5Tis_variable_str(t) > 0 &&
+              H5Tget_cset(t) == H5T_CSET_UTF8,
+          "%s of %s is a variable-length UTF-8 string", name, obj);
     hid_t mt = H5Tcopy(H5T_C_S1);
-    H5Tset_size(mt, len);
-    CHECK(H5Aread(a, mt, buf) >= 0, "read %s", name);
+    H5Tset_size(mt, H5T_VARIABLE);
+    H5Tset_cset(mt, H5T_CSET_UTF8);
+    char *s = NULL;
+    CHECK(H5Aread(a, mt, &s) >= 0 && s, "read %s", name);
+    snprintf(buf, len, "%s", s ? s : "");
+    H5free_memory(s);
     H5Tclose(mt);
     H5Tclose(t);
     H5Aclose(a);
@@ -283,8 +290,26 @@ static void check_complete(const char *path)
     free(id);
     free(x);
     check_unit(f, "/particles/grains/velocity/value", "m s-1");
-    attr_s(f, "/particles/grains/box", "boundary", buf, 5);
-    CHECK(strcmp(buf, "none") == 0, "box boundary '%s'", buf);
+    {
+        hid_t a = H5Aopen_by_name(f, "/particles/grains/box", "boundary", H5P_DEFAULT, H5P_DEFAULT);
+        hid_t t = a >= 0 ? H5Aget_type(a) : -1, sp = a >= 0 ? H5Aget_space(a) : -1;
+        CHECK(t >= 0 && H5Tis_variable_str(t) > 0 && H5Tget_cset(t) == H5T_CSET_UTF8 &&
+                  H5Sget_simple_extent_npoints(sp) == 3,
+              "box boundary: 3 variable-length UTF-8 strings");
+        char *b[3] = {NULL, NULL, NULL};
+        hid_t mt = H5Tcopy(H5T_C_S1);
+        H5Tset_size(mt, H5T_VARIABLE);
+        H5Tset_cset(mt, H5T_CSET_UTF8);
+        CHECK(H5Sget_simple_extent_npoints(sp) == 3 && H5Aread(a, mt, b) >= 0 && b[0] && b[2] &&
+                  strcmp(b[0], "none") == 0 && strcmp(b[2], "none") == 0,
+              "box boundary 'none' x 3");
+        for (int i = 0; i < 3; i++)
+            H5free_memory(b[i]);
+        H5Tclose(mt);
+        H5Sclose(sp);
+        H5Tclose(t);
+        H5Aclose(a);
+    }
 
     double steady = attr_d(f, "/derived", "steady_rate");
     CHECK_REL(steady, Q, 1e-3, "derived steady rate of a linear discharge (grains/s)");
@@ -436,6 +461,50 @@ static void test_failed(const GrScene *scene)
     CHECK(access(part, F_OK) != 0 && access(path, F_OK) != 0, "and leaves no file");
 }
 
+/* Replaces a string attribute by the fixed-length, NUL-padded form older
+ * versions wrote. */
+static void attr_fixed(hid_t f, const char *obj, const char *name, const char *value)
+{
+    hid_t o = H5Oopen(f, obj, H5P_DEFAULT);
+    H5Adelete(o, name);
+    hid_t t = H5Tcopy(H5T_C_S1), sp = H5Screate(H5S_SCALAR);
+    H5Tset_size(t, strlen(value) + 3); /* room left over: padded */
+    H5Tset_strpad(t, H5T_STR_NULLPAD);
+    char buf[128] = {0};
+    snprintf(buf, sizeof buf, "%s", value);
+    hid_t a = H5Acreate2(o, name, t, sp, H5P_DEFAULT, H5P_DEFAULT);
+    CHECK(a >= 0 && H5Awrite(a, t, buf) >= 0, "write fixed-length %s", name);
+    H5Aclose(a);
+    H5Sclose(sp);
+    H5Tclose(t);
+    H5Oclose(o);
+}
+
+/* A file of an older version (fixed-length string attributes) still reads. */
+static void test_legacy_strings(void)
+{
+    char path[128];
+    snprintf(path, sizeof path, "%s/kept.h5", dir);
+    hid_t f = H5Fopen(path, H5F_ACC_RDWR, H5P_DEFAULT);
+    CHECK(f >= 0, "reopen %s", path);
+    if (f < 0)
+        return;
+    attr_fixed(f, "/", "status", "failed");
+    attr_fixed(f, "/", "error_stage", "discharge");
+    attr_fixed(f, "/", "error_code", gr_status_name(GR_ERR_UNSTABLE));
+    attr_fixed(f, "/derived", "status", "partial");
+    attr_fixed(f, "/parameters", "engine_version", "0.0-old");
+    H5Fclose(f);
+    GrResultSummary sum;
+    GrError err = {0};
+    CHECK(gr_result_summary(path, &sum, &err) == GR_OK, "summary of an old file: %s", err.message);
+    CHECK(strcmp(sum.status, "failed") == 0 && strcmp(sum.error_stage, "discharge") == 0 &&
+              strcmp(sum.error_code, gr_status_name(GR_ERR_UNSTABLE)) == 0 &&
+              strcmp(sum.engine_version, "0.0-old") == 0 && !sum.complete,
+          "fixed-length strings read: '%s' '%s' '%s' '%s'", sum.status, sum.error_stage,
+          sum.error_code, sum.engine_version);
+}
+
 /* A child writes up to step 2490 and dies without closing; the parent resumes
  * from a checkpoint at `at` and completes the run. At step 1000 (the discharge's
  * first step) the engine repeats the stage's begin and the records and frames
@@ -567,6 +636,8 @@ int main(void)
     test_abort(&scene);
     printf("failed and interrupted runs\n");
     test_failed(&scene);
+    printf("fixed-length string attributes of older files\n");
+    test_legacy_strings();
     printf("resumed run (checkpoint at step 1500)\n");
     test_resume(&scene, 1500);
     printf("resumed run (checkpoint at the discharge's first step)\n");

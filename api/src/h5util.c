@@ -45,12 +45,27 @@ static GrStatus attr_write(hid_t obj, const char *name, hid_t type, hsize_t n, c
     return rc < 0 ? io_error(err, "write attribute", name) : GR_OK;
 }
 
+/* Variable-length UTF-8 string type, the form H5MD readers expect of string
+ * attributes (h5py reads it as str, not bytes). */
+static hid_t vlen_str_type(void)
+{
+    hid_t t = H5Tcopy(H5T_C_S1);
+    if (t < 0)
+        return H5I_INVALID_HID;
+    if (H5Tset_size(t, H5T_VARIABLE) < 0 || H5Tset_cset(t, H5T_CSET_UTF8) < 0 ||
+        H5Tset_strpad(t, H5T_STR_NULLTERM) < 0) {
+        H5Tclose(t);
+        return H5I_INVALID_HID;
+    }
+    return t;
+}
+
 GrStatus h5u_attr_str(hid_t obj, const char *name, const char *value, GrError *err)
 {
-    hid_t t = str_type(strlen(value) + 1);
+    hid_t t = vlen_str_type();
     if (t < 0)
         return io_error(err, "make string type for", name);
-    GrStatus st = attr_write(obj, name, t, 0, value, err);
+    GrStatus st = attr_write(obj, name, t, 0, &value, err);
     H5Tclose(t);
     return st;
 }
@@ -59,21 +74,11 @@ GrStatus h5u_attr_strs(hid_t obj, const char *name, const char *const *values, i
 {
     if (n < 1)
         return gr_error_set(err, GR_ERR_INVALID, NULL, "empty string list for '%s'", name);
-    size_t w = 1;
-    for (int i = 0; i < n; i++)
-        if (strlen(values[i]) + 1 > w)
-            w = strlen(values[i]) + 1;
-    char *buf = calloc((size_t)n, w);
-    if (!buf)
-        return gr_error_set(err, GR_ERR_NOMEM, NULL, "no memory for attribute '%s'", name);
-    for (int i = 0; i < n; i++)
-        memcpy(buf + (size_t)i * w, values[i], strlen(values[i]));
-    hid_t t = str_type(w);
-    GrStatus st = t < 0 ? io_error(err, "make string type for", name)
-                        : attr_write(obj, name, t, (hsize_t)n, buf, err);
-    if (t >= 0)
-        H5Tclose(t);
-    free(buf);
+    hid_t t = vlen_str_type();
+    if (t < 0)
+        return io_error(err, "make string type for", name);
+    GrStatus st = attr_write(obj, name, t, (hsize_t)n, values, err);
+    H5Tclose(t);
     return st;
 }
 
@@ -127,23 +132,40 @@ GrStatus h5u_read_attr_str(hid_t obj, const char *name, char *buf, size_t len, G
     hid_t a = H5Aopen(obj, name, H5P_DEFAULT);
     if (a < 0)
         return io_error(err, "open attribute", name);
-    hid_t ft = H5Aget_type(a);
+    hid_t ft = H5Aget_type(a), fs = H5Aget_space(a);
+    htri_t vlen = ft >= 0 ? H5Tis_variable_str(ft) : -1;
     size_t size = ft >= 0 ? H5Tget_size(ft) : 0;
     GrStatus st = GR_OK;
-    if (ft < 0 || size == 0 || H5Tget_class(ft) != H5T_STRING || H5Tis_variable_str(ft) != 0) {
-        st =
-            gr_error_set(err, GR_ERR_IO, NULL, "attribute '%s' is not a fixed-length string", name);
+    if (ft < 0 || fs < 0 || H5Tget_class(ft) != H5T_STRING || vlen < 0 || size == 0 ||
+        H5Sget_simple_extent_npoints(fs) != 1) {
+        st = gr_error_set(err, GR_ERR_IO, NULL, "attribute '%s' is not a single string", name);
+    } else if (vlen) {
+        /* this version's form: variable-length (UTF-8); HDF5 converts no
+         * character sets, so the memory type takes the file's */
+        char *s = NULL;
+        hid_t mt = vlen_str_type();
+        if (mt < 0 || H5Tset_cset(mt, H5Tget_cset(ft)) < 0 || H5Aread(a, mt, &s) < 0)
+            st = io_error(err, "read attribute", name);
+        else if (len)
+            snprintf(buf, len, "%s", s ? s : "");
+        if (s)
+            H5free_memory(s);
+        if (mt >= 0)
+            H5Tclose(mt);
     } else {
+        /* older files: fixed-length, NUL-terminated or NUL-padded */
         char *tmp = calloc(1, size + 1);
         hid_t mt = str_type(size + 1);
-        if (!tmp || mt < 0 || H5Aread(a, mt, tmp) < 0)
+        if (!tmp || mt < 0 || H5Tset_cset(mt, H5Tget_cset(ft)) < 0 || H5Aread(a, mt, tmp) < 0)
             st = io_error(err, "read attribute", name);
-        else
+        else if (len)
             snprintf(buf, len, "%s", tmp);
         if (mt >= 0)
             H5Tclose(mt);
         free(tmp);
     }
+    if (fs >= 0)
+        H5Sclose(fs);
     if (ft >= 0)
         H5Tclose(ft);
     H5Aclose(a);

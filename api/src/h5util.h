@@ -1,8 +1,8 @@
-/* Small HDF5 helpers shared by the result writer and the state files: fixed-length
- * string and scalar attributes, appendable (unlimited first dimension) datasets,
- * whole-dataset reads. Every helper checks every HDF5 return and answers a
- * GrError naming the object, so callers stay short. Requires the automatic HDF5
- * error stack to be silenced (h5u_quiet). */
+/* Small HDF5 helpers shared by the result writer and the state files: string
+ * (variable-length UTF-8, as H5MD readers expect) and scalar attributes, appendable (unlimited
+ * first dimension) datasets, whole-dataset reads. Every helper checks every HDF5 return and answers
+ * a GrError naming the object, so callers stay short. Requires the automatic HDF5 error stack to be
+ * silenced (h5u_quiet). */
 #ifndef GRANARY_H5UTIL_H
 #define GRANARY_H5UTIL_H
 
@@ -14,7 +14,8 @@
 /* Turns off HDF5's automatic error printing (errors are values here). */
 void h5u_quiet(void);
 
-/* Attributes on an object; a present attribute of the same name is replaced. */
+/* Attributes on an object; a present attribute of the same name is replaced.
+ * Strings are written variable-length UTF-8 (a list: an array of them). */
 GrStatus h5u_attr_str(hid_t obj, const char *name, const char *value, GrError *err);
 GrStatus h5u_attr_strs(hid_t obj, const char *name, const char *const *values, int n, GrError *err);
 GrStatus h5u_attr_ints(hid_t obj, const char *name, const int *values, int n, GrError *err);
@@ -25,7 +26,8 @@ GrStatus h5u_attr_u64(hid_t obj, const char *name, uint64_t value, GrError *err)
 GrStatus h5u_read_attr_double(hid_t obj, const char *name, double *value, GrError *err);
 GrStatus h5u_read_attr_i64(hid_t obj, const char *name, int64_t *value, GrError *err);
 GrStatus h5u_read_attr_u64(hid_t obj, const char *name, uint64_t *value, GrError *err);
-/* Reads a string attribute into buf (truncated to len - 1 characters). */
+/* Reads a single string attribute into buf (truncated to len - 1 characters):
+ * variable-length as written now, or fixed-length as in older files. */
 GrStatus h5u_read_attr_str(hid_t obj, const char *name, char *buf, size_t len, GrError *err);
 
 /* Creates a group (path relative to loc, parents must exist); returns its id or

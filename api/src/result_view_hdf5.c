@@ -319,12 +319,16 @@ int rv_attr_string(hid_t file, const char *obj, const char *name, char *buf, siz
         if (H5Aexists_by_name(file, obj, name, H5P_DEFAULT) > 0) {
             hid_t a = H5Aopen_by_name(file, obj, name, H5P_DEFAULT, H5P_DEFAULT);
             hid_t t = a >= 0 ? H5Aget_type(a) : -1;
-            if (t >= 0 && H5Tget_class(t) == H5T_STRING) {
+            hid_t sp = a >= 0 ? H5Aget_space(a) : -1;
+            /* one string; the memory type in the file's character set (HDF5
+             * converts none) */
+            if (t >= 0 && H5Tget_class(t) == H5T_STRING && sp >= 0 &&
+                H5Sget_simple_extent_npoints(sp) == 1) {
                 if (H5Tis_variable_str(t) > 0) {
                     char *s = NULL;
                     hid_t mt = H5Tcopy(H5T_C_S1);
-                    if (mt >= 0 && H5Tset_size(mt, H5T_VARIABLE) >= 0 && H5Aread(a, mt, &s) >= 0 &&
-                        s) {
+                    if (mt >= 0 && H5Tset_size(mt, H5T_VARIABLE) >= 0 &&
+                        H5Tset_cset(mt, H5Tget_cset(t)) >= 0 && H5Aread(a, mt, &s) >= 0 && s) {
                         snprintf(buf, len, "%s", s);
                         H5free_memory(s);
                         found = 1;
@@ -336,7 +340,8 @@ int rv_attr_string(hid_t file, const char *obj, const char *name, char *buf, siz
                     char *tmp = calloc(1, sz + 1);
                     hid_t mt = H5Tcopy(H5T_C_S1);
                     if (tmp && mt >= 0 && H5Tset_size(mt, sz + 1) >= 0 &&
-                        H5Tset_strpad(mt, H5T_STR_NULLTERM) >= 0 && H5Aread(a, mt, tmp) >= 0) {
+                        H5Tset_strpad(mt, H5T_STR_NULLTERM) >= 0 &&
+                        H5Tset_cset(mt, H5Tget_cset(t)) >= 0 && H5Aread(a, mt, tmp) >= 0) {
                         snprintf(buf, len, "%s", tmp);
                         found = 1;
                     }
@@ -345,6 +350,8 @@ int rv_attr_string(hid_t file, const char *obj, const char *name, char *buf, siz
                     free(tmp);
                 }
             }
+            if (sp >= 0)
+                H5Sclose(sp);
             if (t >= 0)
                 H5Tclose(t);
             if (a >= 0)

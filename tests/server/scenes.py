@@ -50,5 +50,16 @@ def lattice_silo(n=200, seed=3, piston=None, settle_time=0.05, discharge_time=0.
     }
 
 
+def frames_silo(every=500):
+    """The lattice silo, short, with particle frames and field snapshots every
+    `every` steps of its discharge and a series record every 100 steps (more
+    records than frames: MDAnalysis reads /observables by frame index)."""
+    s = lattice_silo(settle_time=0.005, discharge_time=0.02)
+    s["outputs"]["series_interval"] = 0.0005
+    s["outputs"]["particles"] = {"every": every}
+    s["outputs"]["fields"] = {"every": every}
+    return s
+
+
 if __name__ == "__main__":
     print(json.dumps(lattice_silo()))

@@ -32,9 +32,9 @@ def blow_up():
 
 def root_attrs(path):
     with h5py.File(path, "r") as f:
+        # string attributes are variable-length UTF-8: h5py gives str, not bytes
         a = {k: f.attrs[k] for k in f.attrs}
-        a = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in a.items()}
-        a["derived_status"] = f["/derived"].attrs["status"].decode()
+        a["derived_status"] = f["/derived"].attrs["status"]
         a["series"] = f["/observables/grains/time"].shape[0]
         a["frames"] = f["/particles/grains/id/value"].shape
         a["fields"] = f["/fields/vz"].shape[0] if "vz" in f["/fields"] else 0
@@ -99,7 +99,7 @@ try:
               f"a run failing before its first step keeps its file too (exit {p.returncode})")
     if os.path.exists(early):
         with h5py.File(early, "r") as f:
-            st = f.attrs["status"].decode()
+            st = f.attrs["status"]
             stage = int(f.attrs["error_stage_index"])
             has_scene = "scene" in f["/parameters"]
         grd.check(st == "failed" and stage == -1 and has_scene,
@@ -125,11 +125,11 @@ try:
               "SIGINT: the file is kept under its final name")
     if os.path.exists(lout):
         with h5py.File(lout, "r") as f:
-            st = f.attrs["status"].decode()
-            code = f.attrs["error_code"].decode()
+            st = f.attrs["status"]
+            code = f.attrs["error_code"]
             n = f["/observables/grains/time"].shape[0]
-            stage = f.attrs["error_stage"].decode()
-            msg = f.attrs["error"].decode()
+            stage = f.attrs["error_stage"]
+            msg = f.attrs["error"]
         grd.check(st == "interrupted" and code == "interrupted" and stage == "settle" and n >= 2,
                   f"SIGINT: marked {st} ({code}) in stage {stage!r} with {n} series records")
         grd.check(msg == "interrupted by SIGINT" and "interrupted by SIGINT" in se,
@@ -158,8 +158,9 @@ try:
 
         res = d.get(f"/jobs/{job}/results")
         grd.check(res.status == 200 and "summary" in res.json(),
-                  f"daemon: results document 200 with the summary output (got {res.status})")
+                  f"daemon: results document 200 with its summary (got {res.status})")
         res = d.get(f"/jobs/{job}/results/summary")
+        grd.check(res.status == 200, f"daemon: results summary 200 (got {res.status})")
         if res.status == 200:
             s = res.json()
             o = s.get("outcome", {})
