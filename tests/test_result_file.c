@@ -347,6 +347,9 @@ static void test_complete(const GrScene *scene)
     feed(&o, 0, END_AT);
     CHECK(gr_result_finish(w, &err) == GR_OK, "finish: %s", err.message);
     CHECK(access(part, F_OK) != 0, "no .part after finish");
+    char xdmf[140];
+    snprintf(xdmf, sizeof xdmf, "%s/run.xdmf", dir);
+    CHECK(access(xdmf, F_OK) == 0, "the XDMF sidecar beside the finished file");
     check_complete(path);
 }
 
@@ -459,6 +462,10 @@ static void test_failed(const GrScene *scene)
     e = gr_run_error_of(NULL, GR_ERR_IO, &err);
     CHECK(gr_result_finish_failed(w, &e, &err) != GR_OK, "a broken writer's finish fails");
     CHECK(access(part, F_OK) != 0 && access(path, F_OK) != 0, "and leaves no file");
+    snprintf(path, sizeof path, "%s/broken.xdmf", dir);
+    CHECK(access(path, F_OK) != 0, "nor a sidecar");
+    snprintf(path, sizeof path, "%s/kept.xdmf", dir);
+    CHECK(access(path, F_OK) == 0, "the failed run's kept file has its sidecar");
 }
 
 /* Replaces a string attribute by the fixed-length, NUL-padded form older

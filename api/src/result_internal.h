@@ -57,6 +57,13 @@ GrStatus gr_result_frames_truncate(GrResultWriter *w, long step, GrError *err);
 
 GrStatus gr_result_derived_write(GrResultWriter *w, GrError *err);
 
+/* The XDMF sidecar of a finished (closed) result file: "<name>.xdmf" beside
+ * "<name>.h5" (".xdmf" appended to another name), describing its particle
+ * frames and field snapshots by the result's relative name
+ * (result_xdmf.c). */
+void gr_result_xdmf_path(const char *h5path, char *out, size_t len);
+GrStatus gr_result_xdmf_write(const char *h5path, GrError *err);
+
 /* Last value of an int64 step dataset, -1 when it is empty or absent. */
 long gr_result_last_step(hid_t file, const char *step_path);
 

@@ -619,6 +619,10 @@ static GrStatus finish(GrResultWriter *w, const GrRunError *e, GrError *err)
     }
     if (st == GR_OK && rename(w->part, w->path) != 0)
         st = gr_error_set(err, GR_ERR_IO, NULL, "cannot rename '%s' to '%s'", w->part, w->path);
+    /* The XDMF sidecar for ParaView: a convenience beside the result, so a
+     * failure to write it does not fail the run (and leaves no sidecar). */
+    if (st == GR_OK)
+        gr_result_xdmf_write(w->path, NULL);
     if (st != GR_OK)
         unlink(w->part);
     writer_free(w);

@@ -78,6 +78,8 @@ try:
               f"it prints the error and where the result is: {p.stderr.strip()[-120:]}")
     grd.check(os.path.exists(out) and not os.path.exists(out + ".part"),
               "the failed run's file has its final name, no .part left")
+    grd.check(os.path.exists(os.path.join(tmp, "blowup.xdmf")),
+              "and its XDMF sidecar for ParaView beside it")
     cli_attrs = check_failed_file(out, "run")
 
     info = subprocess.run([CLI, "info", out], capture_output=True, text=True, timeout=60)
