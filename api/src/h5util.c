@@ -260,12 +260,31 @@ GrStatus h5u_append_ds(hid_t d, const char *name, hid_t memtype, hsize_t nrows, 
     return write_rows(d, name, memtype, at, nrows, data, err);
 }
 
+/* Opens a dataset to write without a chunk cache: H5Dwrite then writes its
+ * chunks itself, and a failed write (ENOSPC) fails there. With a cache, the
+ * dirty chunk of a failed write stays behind and HDF5 1.10 overruns the cache
+ * retrying it in H5Dclose, then crashes at exit. The datasets opened here are
+ * closed after one write, so the cache would not be reused anyway. */
+static hid_t open_uncached(hid_t loc, const char *path)
+{
+    hid_t dapl = H5Pcreate(H5P_DATASET_ACCESS);
+    if (dapl < 0 || H5Pset_chunk_cache(dapl, H5D_CHUNK_CACHE_NSLOTS_DEFAULT, 0,
+                                       H5D_CHUNK_CACHE_W0_DEFAULT) < 0) {
+        if (dapl >= 0)
+            H5Pclose(dapl);
+        return H5I_INVALID_HID;
+    }
+    hid_t d = H5Dopen2(loc, path, dapl);
+    H5Pclose(dapl);
+    return d;
+}
+
 GrStatus h5u_append(hid_t loc, const char *path, hid_t memtype, hsize_t nrows, const void *data,
                     GrError *err)
 {
     if (nrows == 0)
         return GR_OK;
-    hid_t d = H5Dopen2(loc, path, H5P_DEFAULT);
+    hid_t d = open_uncached(loc, path);
     if (d < 0)
         return io_error(err, "open dataset", path);
     GrStatus st = h5u_append_ds(d, path, memtype, nrows, data, err);
@@ -276,7 +295,7 @@ GrStatus h5u_append(hid_t loc, const char *path, hid_t memtype, hsize_t nrows, c
 GrStatus h5u_write_row(hid_t loc, const char *path, hid_t memtype, hsize_t row, const void *data,
                        GrError *err)
 {
-    hid_t d = H5Dopen2(loc, path, H5P_DEFAULT);
+    hid_t d = open_uncached(loc, path);
     if (d < 0)
         return io_error(err, "open dataset", path);
     GrStatus st = write_rows(d, path, memtype, row, 1, data, err);

@@ -586,6 +586,21 @@ GrStatus gr_result_flush(GrResultWriter *w, GrError *err)
     return st;
 }
 
+/* Empties a .part that is about to be removed, while HDF5 still holds it. On
+ * a full disk HDF5 cannot flush its dirty metadata, H5Fclose fails and leaves
+ * the file half-closed, and HDF5 1.10 then crashes closing it again at exit;
+ * the space freed here lets the close flush (into a file that goes). */
+static void part_discard(const GrResultWriter *w)
+{
+    int fd = open(w->part, O_WRONLY);
+    if (fd >= 0) {
+        if (ftruncate(fd, 0) != 0) {
+            /* nothing more to free: the close may still fail */
+        }
+        close(fd);
+    }
+}
+
 /* The end of every run's file: what was measured flushed, /derived, the
  * outcome, then durable before it gets its final name (a result never appears
  * half-written). On failure the .part goes: it could not be written. */
@@ -607,6 +622,8 @@ static GrStatus finish(GrResultWriter *w, const GrRunError *e, GrError *err)
         st = write_outcome(w->file, e, err);
     if (st == GR_OK && H5Fflush(w->file, H5F_SCOPE_GLOBAL) < 0)
         st = gr_error_set(err, GR_ERR_IO, NULL, "cannot flush '%s'", w->part);
+    if (st != GR_OK)
+        part_discard(w);
     if (H5Fclose(w->file) < 0 && st == GR_OK)
         st = gr_error_set(err, GR_ERR_IO, NULL, "cannot close '%s'", w->part);
     w->file = H5I_INVALID_HID;
@@ -659,8 +676,10 @@ void gr_result_abort(GrResultWriter *w)
     if (!w)
         return;
     gr_result_series_close(w);
-    if (w->file >= 0)
+    if (w->file >= 0) {
+        part_discard(w);
         H5Fclose(w->file);
+    }
     unlink(w->part);
     writer_free(w);
 }
