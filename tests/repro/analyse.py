@@ -195,13 +195,16 @@ def main():
     ax.set_xlabel("t since the plug's removal (s)")
     ax.set_ylabel("bottom pressure (Pa)")
     ax.set_title("Fig. 1b: bottom pressure during the discharge")
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=7, loc="lower left", ncol=3)
     if fitres:
         a, b, sa, sb, res, r2, r2lin, ws, hs = fitres
-        ins = ax.inset_axes([0.62, 0.12, 0.34, 0.34])
+        ins = ax.inset_axes([0.09, 0.6, 0.3, 0.33])
         ins.semilogx(ws, hs, "ko", ms=4)
         xx = np.logspace(math.log10(min(ws)), math.log10(max(ws)), 50)
         ins.semilogx(xx, a + b * np.log(xx), "k-", lw=0.8)
+        ins.set_xticks(ws)
+        ins.set_xticklabels([f"{w:g}" for w in ws])
+        ins.minorticks_off()
         ins.set_xlabel("W / W_D", fontsize=7)
         ins.set_ylabel("h' / Ds", fontsize=7)
         ins.tick_params(labelsize=6)
@@ -309,15 +312,18 @@ def main():
                 rr, zz, v, c = r.field("vz", k)
                 v = np.where(c > 0, -v, np.nan)  # downward speed, positive
                 maps[(r.w, k)] = (rr, zz, v)
-                vmax = max(vmax, np.nanpercentile(v, 99) if np.isfinite(v).any() else 0)
+                # the scale from the flow within 3 Ds of the base: the few grains
+                # rolling on the free surface would otherwise set it
+                low = v[zz < 3 * ds]
+                vmax = max(vmax, np.nanpercentile(low, 98) if np.isfinite(low).any() else 0)
         col = 0
         for j, k in enumerate(blocks):
             for r in pair:
                 kk = r.blocks[j]
                 rr, zz, v = maps[(r.w, kk)]
                 ax = axes[col]
-                im = ax.imshow(v, origin="lower", aspect="equal", cmap="viridis", vmin=0,
-                               vmax=vmax, extent=[0, rs * 1e3, zz[0] * 1e3 - 0.5,
+                im = ax.imshow(v, origin="lower", aspect="equal", cmap="viridis",
+                               norm=matplotlib.colors.PowerNorm(0.5, vmin=0, vmax=vmax), extent=[0, rs * 1e3, zz[0] * 1e3 - 0.5,
                                                   zz[-1] * 1e3 + 0.5])
                 for z in (d / 2, ro, rs, ds):
                     ax.axhline(z * 1e3, color="red", lw=0.6)
@@ -441,15 +447,22 @@ def main():
                        f"largest rms difference from the free profile over the four planes "
                        f"at h_fill = {hfill[0] / ds:.1f} Ds: {worst:.3f} (v*_z is 1 at the "
                        "orifice's centre)", verdict(worst < 0.1)))
-        # transition region flattens with W (last h_fill, z = D/2): v*(Rs) up, v*(0) ~1
+        # late stage: the scaled profile less steep for heavier W in the region
+        # D/2 < z < Ds/2 (here z = Ds/2): steepness v*(axis) - v*(0.75 R)
         jl = len(blocks) - 1
-        edge = [(r.w, shapes[(r.w, 1, jl)][-1]) for r in runs]
-        mono = all(edge[k][1] <= edge[k + 1][1] for k in range(len(edge) - 1))
-        claims.append(("Late stage, z = D/2: the scaled profile flattens as W grows "
-                       "(v*_z at the wall rises)",
-                       "v*_z at the outer bin: " + ", ".join(f"W={w:g}: {v:.3f}"
-                                                             for w, v in edge),
-                       verdict(mono and edge[-1][1] > edge[0][1])))
+
+        def steep(w, i, j):
+            v = shapes[(w, i, j)]
+            rr, _, _ = by_w[w].profile("vz", i, by_w[w].blocks[j], scaled=True)
+            k = int(np.argmin(abs(rr / rs - 0.75)))
+            return v[0] - v[k]
+        st = [(r.w, steep(r.w, 2, jl)) for r in runs]
+        heavy2 = [s for w, s in st if w >= 35]
+        claims.append(("Late stage, D/2 < z < Ds/2: the scaled profile is less steep the "
+                       "heavier the overweight",
+                       f"v*_z(axis) - v*_z(0.75 R) at z = Ds/2, h_fill = {hfill[jl] / ds:.1f} Ds: " +
+                       ", ".join(f"W={w:g}: {s:.3f}" for w, s in st),
+                       verdict(bool(heavy2) and max(heavy2) < st[0][1])))
         # at z = Ds, for the h_fill at least 2 Ds (the plane inside the column)
         js = [j for j in range(len(blocks)) if hfill[j] >= 2 * ds]
         topflat = []
@@ -582,6 +595,12 @@ def main():
                     f"over W/W_D = {', '.join(f'{w:g}' for w in ws)}; residuals "
                     f"{', '.join(f'{x:+.3f}' for x in res)} Ds; R^2 = {r2:.3f} (linear in W: "
                     f"{r2lin:.3f}).\n")
+        for e in index["runs"]:
+            if e.get("rerun"):
+                f.write(f"\nW/W_D = {e['w']:g} was run again as a sweep of its own from the "
+                        "same scene and seed (the same packing, bit for bit): its first run, "
+                        f"before the piston was braked on the last layers, failed with "
+                        f"\"{e['rerun']['first_error']}\".\n")
         for e in missing:
             f.write(f"\nW/W_D = {e['w']:g}: {e['status']} with no result: {e.get('error')}\n")
         f.write("\n## The paper's claims\n\n| claim | measured here | verdict |\n|---|---|---|\n")

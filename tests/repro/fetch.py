@@ -10,7 +10,7 @@ import time
 import urllib.error
 import urllib.request
 
-OVERWEIGHTS = [0, 4, 20, 35, 114]
+OVERWEIGHTS = [float(w) for w in os.environ.get("REPRO_OVERWEIGHTS", "0,4,20,35,114").split(",")]
 BLOCK = int(os.environ.get("REPRO_BLOCK", "1000"))  # grains per block of grains remaining (the paper: 1e4 of 3e5)
 # The four column heights h_fill, as fractions of the settled column h0 (8, 5,
 # 3 and 1.5 Ds of a 10 Ds fill), at which fields and profiles are compared:
