@@ -6,7 +6,7 @@ set -euo pipefail
 GRANARY_BUILD_PACKAGES=(build-essential cmake pkg-config libjansson-dev libhdf5-dev hdf5-tools
     libmicrohttpd-dev libsqlite3-dev libcurl4-openssl-dev)
 GRANARY_TEST_PACKAGES=(clang libomp-dev clang-format python3 python3-h5py chromium curl python3-owslib
-    python3-mdanalysis)
+    python3-mdanalysis paraview)
 # node and npm: Debian's, unless the machine already has a node with its npm
 command -v node >/dev/null 2>&1 && command -v npm >/dev/null 2>&1 ||
     GRANARY_TEST_PACKAGES+=(nodejs npm)
