@@ -241,6 +241,56 @@ static inline GrStatus pu_run(GrSim *sim, PuRecorder *rec)
     return st;
 }
 
+/* ---- scenes ---------------------------------------------------------------- */
+
+/* The engine parallelises forces over slabs only above 4096 grains, so the
+ * thread-count check needs a scene that large: a lattice of 4352 grains with
+ * random velocities in a box, colliding from the first steps. */
+static inline char *pu_lattice_json(void)
+{
+    PuBuf pos = {0}, vel = {0};
+    uint64_t s = 99;
+    for (int i = 0; i < 16 * 16 * 17; i++) {
+        double x = 1.1e-3 * (i % 16 + 0.5), y = 1.1e-3 * ((i / 16) % 16 + 0.5);
+        double z = 1.1e-3 * (i / 256 + 0.5);
+        double v[3];
+        for (int k = 0; k < 3; k++) {
+            s = s * 6364136223846793005ULL + 1442695040888963407ULL;
+            v[k] = ((double)(s >> 11) / 9007199254740992.0 - 0.5) * 0.6;
+        }
+        pu_buf_add(&pos, "%s[%.17g, %.17g, %.17g]", i ? ", " : "", x, y, z);
+        pu_buf_add(&vel, "%s[%.17g, %.17g, %.17g]", i ? ", " : "", v[0], v[1], v[2]);
+    }
+    PuBuf walls = {0};
+    for (int k = 0; k < 3; k++)
+        for (int side = 0; side < 2; side++) {
+            double p[3] = {0, 0, 0}, n[3] = {0, 0, 0};
+            p[k] = side ? 1.1e-3 * (k == 2 ? 20 : 16) : 0;
+            n[k] = side ? -1 : 1;
+            pu_buf_add(&walls,
+                       "%s{\"name\": \"w%d\", \"type\": \"plane\", \"material\": \"glass\","
+                       " \"point\": [%g, %g, %g], \"normal\": [%g, %g, %g]}",
+                       walls.len ? ", " : "", 2 * k + side, p[0], p[1], p[2], n[0], n[1], n[2]);
+        }
+    char *json =
+        pu_printf("{\"name\": \"lattice\", \"seed\": 1, \"gravity\": [0, 0, %g],"
+                  " \"materials\": {\"glass\": {\"youngs_modulus\": %g, \"poisson_ratio\": %g,"
+                  " \"density\": %g}},"
+                  " \"contacts\": [{\"between\": [\"glass\", \"glass\"], \"restitution\": 0.95,"
+                  " \"friction\": 0.5}],"
+                  " \"grains\": {\"list\": {\"material\": \"glass\", \"diameter\": %g,"
+                  " \"positions\": [%s], \"velocities\": [%s]}},"
+                  " \"walls\": [%s],"
+                  " \"stages\": [{\"type\": \"run\", \"time\": 0.01}],"
+                  " \"outputs\": {\"series_interval\": 1e-3},"
+                  " \"numerics\": {\"dt\": 5e-6, \"sync_every\": 500}}",
+                  -PU_G, PU_Y, PU_NU, PU_RHO, PU_D, pos.s, vel.s, walls.s);
+    free(pos.s);
+    free(vel.s);
+    free(walls.s);
+    return json;
+}
+
 /* ---- theory ----------------------------------------------------------------- */
 
 static inline double pu_grain_mass(double d, double rho)

@@ -43,54 +43,6 @@ static char *scene_json(int seed)
 /* LIGGGHTS' way of keeping a history until the next rebuild */
 #define HISTORY_REBUILD ", \"history\": \"rebuild\""
 
-/* The engine parallelises forces over slabs only above 4096 grains, so the
- * thread-count check needs a scene that large: a lattice of 4352 grains with
- * random velocities in a box, colliding from the first steps. */
-static char *lattice_json(void)
-{
-    PuBuf pos = {0}, vel = {0};
-    uint64_t s = 99;
-    for (int i = 0; i < 16 * 16 * 17; i++) {
-        double x = 1.1e-3 * (i % 16 + 0.5), y = 1.1e-3 * ((i / 16) % 16 + 0.5);
-        double z = 1.1e-3 * (i / 256 + 0.5);
-        double v[3];
-        for (int k = 0; k < 3; k++) {
-            s = s * 6364136223846793005ULL + 1442695040888963407ULL;
-            v[k] = ((double)(s >> 11) / 9007199254740992.0 - 0.5) * 0.6;
-        }
-        pu_buf_add(&pos, "%s[%.17g, %.17g, %.17g]", i ? ", " : "", x, y, z);
-        pu_buf_add(&vel, "%s[%.17g, %.17g, %.17g]", i ? ", " : "", v[0], v[1], v[2]);
-    }
-    PuBuf walls = {0};
-    for (int k = 0; k < 3; k++)
-        for (int side = 0; side < 2; side++) {
-            double p[3] = {0, 0, 0}, n[3] = {0, 0, 0};
-            p[k] = side ? 1.1e-3 * (k == 2 ? 20 : 16) : 0;
-            n[k] = side ? -1 : 1;
-            pu_buf_add(&walls,
-                       "%s{\"name\": \"w%d\", \"type\": \"plane\", \"material\": \"glass\","
-                       " \"point\": [%g, %g, %g], \"normal\": [%g, %g, %g]}",
-                       walls.len ? ", " : "", 2 * k + side, p[0], p[1], p[2], n[0], n[1], n[2]);
-        }
-    char *json =
-        pu_printf("{\"name\": \"lattice\", \"seed\": 1, \"gravity\": [0, 0, %g],"
-                  " \"materials\": {\"glass\": {\"youngs_modulus\": %g, \"poisson_ratio\": %g,"
-                  " \"density\": %g}},"
-                  " \"contacts\": [{\"between\": [\"glass\", \"glass\"], \"restitution\": 0.95,"
-                  " \"friction\": 0.5}],"
-                  " \"grains\": {\"list\": {\"material\": \"glass\", \"diameter\": %g,"
-                  " \"positions\": [%s], \"velocities\": [%s]}},"
-                  " \"walls\": [%s],"
-                  " \"stages\": [{\"type\": \"run\", \"time\": 0.01}],"
-                  " \"outputs\": {\"series_interval\": 1e-3},"
-                  " \"numerics\": {\"dt\": 5e-6, \"sync_every\": 500}}",
-                  -PU_G, PU_Y, PU_NU, PU_RHO, PU_D, pos.s, vel.s, walls.s);
-    free(pos.s);
-    free(vel.s);
-    free(walls.s);
-    return json;
-}
-
 typedef struct Saver {
     long syncs;
     long target; /* save at this sync */
@@ -186,7 +138,7 @@ static void check_restore(char *json, Saver *saver, int threads, const Outcome *
 /* The lattice scene parsed; 0 (and a failed check) when it is rejected. */
 static int parse_lattice(GrScene *scene)
 {
-    char *json = lattice_json();
+    char *json = pu_lattice_json();
     GrError err;
     GrStatus st = pu_parse(json, scene, &err);
     free(json);
@@ -229,7 +181,7 @@ static void check_freeing(const Outcome *ref)
      * the one a fresh parse of the scene gives */
     CHECK(saver.saved, "no sync point reached");
     if (saver.saved)
-        check_restore(lattice_json(), &saver, 1, ref);
+        check_restore(pu_lattice_json(), &saver, 1, ref);
 }
 
 /* The CPUs the calling thread may run on, as seen from inside a run. */
@@ -320,21 +272,21 @@ int main(void)
 
     /* above 4096 grains the forces run in parallel slabs */
     printf("lattice of 4352 grains\n");
-    Outcome l1 = run_json(lattice_json(), "lattice", 1, NULL);
+    Outcome l1 = run_json(pu_lattice_json(), "lattice", 1, NULL);
     Saver lsaver = {.target = 3};
-    Outcome l2 = run_json(lattice_json(), "lattice", 2, &lsaver);
+    Outcome l2 = run_json(pu_lattice_json(), "lattice", 2, &lsaver);
     CHECK(l1.ok && l2.ok, "a lattice run failed");
     CHECK(l1.hash == l2.hash, "lattice: 1 thread %016llx != 2 threads %016llx",
           (unsigned long long)l1.hash, (unsigned long long)l2.hash);
     /* three blocks: the middle one hands over at a cut on both sides, and
      * where the cuts fall (from the threads' measured speeds) must not change
      * a bit */
-    Outcome l3 = run_json(lattice_json(), "lattice", 3, NULL);
+    Outcome l3 = run_json(pu_lattice_json(), "lattice", 3, NULL);
     CHECK(l3.ok && l3.hash == l1.hash, "lattice: 1 thread %016llx != 3 threads %016llx",
           (unsigned long long)l1.hash, (unsigned long long)l3.hash);
     CHECK(lsaver.saved, "no sync point reached in the lattice run");
     if (lsaver.saved)
-        check_restore(lattice_json(), &lsaver, 2, &l1);
+        check_restore(pu_lattice_json(), &lsaver, 2, &l1);
     if (l1.ok) {
         check_freeing(&l1);
         check_pinned(&l1);
