@@ -232,14 +232,17 @@ static long check_period(const GrStage *st)
  * check period, so that it adds no reads of the state of its own). */
 #define ENERGY_PERIOD 100
 
-/* The energy guard at a stage check: a new reference after anything that
- * added energy (and while the piston's weight still ramps up), else the
- * check. The pending kick must have been flushed. */
+/* The energy guard at a stage check: every ENERGY_PERIOD steps, a new
+ * reference after anything that added energy (and while the piston's weight
+ * still ramps up), else the check. It flushes the pending kick itself. */
 static GrStatus energy_guard(GrSim *sim, GrError *err)
 {
     GrRun *run = &sim->run;
     if (run->step % ENERGY_PERIOD != 0)
         return GR_OK;
+    GrStatus fs = gr_kick_flush(sim, err);
+    if (fs != GR_OK)
+        return fs;
     int ramping = sim->piston.active && gr_piston_weight_factor(sim, run->time) < 1.0;
     if (run->energy_stale || ramping) {
         gr_energy_reset(sim);
@@ -350,9 +353,7 @@ static const char *stage_condition(GrSim *sim, int *timeout, GrError *err, GrSta
         break;
     case GR_STAGE_DISCHARGE:
         if (due) {
-            GrStatus fs = run->step % ENERGY_PERIOD == 0 ? gr_kick_flush(sim, err) : GR_OK;
-            if (fs == GR_OK)
-                fs = energy_guard(sim, err);
+            GrStatus fs = energy_guard(sim, err);
             if (fs != GR_OK) {
                 *fail = fs;
                 return "error";
@@ -415,9 +416,7 @@ static const char *stage_condition(GrSim *sim, int *timeout, GrError *err, GrSta
         break;
     case GR_STAGE_RUN:
         if (due) {
-            GrStatus fs = gr_kick_flush(sim, err);
-            if (fs == GR_OK)
-                fs = energy_guard(sim, err);
+            GrStatus fs = energy_guard(sim, err);
             if (fs != GR_OK) {
                 *fail = fs;
                 return "error";
