@@ -418,6 +418,9 @@ static void print_summary(RunCtx *c, const char *path, double wall, const GrSim 
         printf("rank 0 communication   %.2f s in the steps' exchanges, %.2f s in %ld whole-store "
                "gathers (%.1f MB in)\n",
                ri.step_comm_s, ri.sync_s, ri.syncs, ri.sync_bytes / 1e6);
+        printf("rank 0 rebuilds        holds %ld of %ld grains, received %ld from other ranks in "
+               "%ld rebuilds, %.2f s in their reductions, exchanges and sorts\n",
+               ri.held, ri.grains, ri.migrated, ri.cuts, ri.rebuild_s);
     }
     printf("sweeps                 %ld", gr_sim_sweep_count(sim));
     long over = gr_sim_sweep_overruns(sim);

@@ -1,6 +1,6 @@
 /* The MPI domain decomposition: cuts, ghost exchange, reductions in slab
- * order, sync points and the rank-0 observer (domain.h says why the bits do
- * not depend on the rank count). */
+ * order, sync points and the rank-0 observer; the rebuild's migration is in
+ * migrate.c (domain.h says why the bits do not depend on the rank count). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -40,6 +40,10 @@ GrRanksInfo gr_sim_ranks(const GrSim *sim)
     r.step_comm_s = d->step_comm_s;
     r.sync_s = d->sync_s;
     r.sync_bytes = d->sync_bytes;
+    r.held = d->h1 - d->h0;
+    r.grains = d->glist;
+    r.migrated = d->migrated;
+    r.rebuild_s = d->rebuild_s;
     const long per_layer = (long)nb->dims[0] * nb->dims[1];
     for (int q = 1; q < d->nranks && q <= 63; q++) {
         /* the cell layer whose first grain starts rank q's first slab */
@@ -89,12 +93,42 @@ GrStatus gr_domain_sync(GrSim *sim, GrError *err)
     return GR_OK;
 }
 
-GrStatus gr_domain_localise(GrSim *sim, GrError *err)
+GrStatus gr_domain_migrate(GrSim *sim, GrError *err)
 {
-    (void)err;
-    sim->dom.g0 = 0;
-    sim->dom.g1 = -1;
-    return GR_OK;
+    (void)sim;
+    return gr_error_set(err, GR_ERR_INVALID, NULL, "this build has no MPI");
+}
+
+void gr_domain_list_range(const GrSim *sim, long *p0, long *p1)
+{
+    *p0 = 0;
+    *p1 = sim->s.n;
+}
+
+void gr_domain_held(const GrSim *sim, long *h0, long *h1)
+{
+    *h0 = 0;
+    *h1 = sim->s.n;
+}
+
+int gr_domain_own_slab(const GrSim *sim, int k)
+{
+    (void)sim;
+    (void)k;
+    return 1;
+}
+
+double gr_domain_sum_slabs(GrSim *sim, const double *part)
+{
+    double u = 0.0;
+    for (int k = 0; k < sim->nb.nslab; k++)
+        u += part[k];
+    return u;
+}
+
+long gr_domain_in_silo(GrSim *sim)
+{
+    return gr_grains_in_silo(sim);
 }
 
 void gr_domain_drift(GrSim *sim, GrDrift *tot)
@@ -177,7 +211,20 @@ void gr_domain_free(GrDomain *d)
     }
     free(d->gslab_start);
     free(d->ghit_start);
+    free(d->gslab_layer);
     free(d->owner);
+    free(d->layer_n);
+    free(d->layer_cost);
+    free(d->layer_start);
+    free(d->layer_qlo);
+    free(d->layer_qhi);
+    for (int k = 0; k < 3; k++) {
+        free(d->sbuf[k]);
+        free(d->rbuf[k]);
+    }
+    free(d->cand);
+    free(d->cursor);
+    free(d->hist);
     free(d->slab_cost);
     free(d->cut);
     free(d->speed);
@@ -218,14 +265,102 @@ static void gather(GrDomain *d, void *base)
                    comm_of(d));
 }
 
+/* This rank's own slabs' live histories, in list order (pairs, then wall
+ * hits), into out (room for all); returns how many of each. */
+static void own_histories(const GrSim *sim, GrHistRec *out, long *np, long *nw)
+{
+    const GrDomain *d = &sim->dom;
+    const GrNeigh *nb = &sim->nb;
+    const GrStore *s = &sim->s;
+    long c = 0;
+    if (sim->rotation && nb->xi && nb->npairs > 0)
+        for (long i = d->g0; i < d->g1; i++)
+            for (int32_t k = nb->start[i]; k < nb->start[i + 1]; k++) {
+                const double *x = &nb->xi[3 * k];
+                if (x[0] == 0 && x[1] == 0 && x[2] == 0)
+                    continue;
+                out[c] = (GrHistRec){s->id[i], s->id[nb->j[k]], {x[0], x[1], x[2]}};
+                c++;
+            }
+    *np = c;
+    const int a = d->cut[d->rank], b = d->cut[d->rank + 1];
+    const int off = a == b ? 0 : ((a > 0 ? a - 1 : 0) & ~1);
+    long h0 = a == b ? 0 : nb->slab_hit_start[a - off],
+         h1 = a == b ? 0 : nb->slab_hit_start[b - off];
+    for (long h = h0; h < h1; h++) {
+        const GrWallHit *w = &nb->hits[h];
+        if (w->xi[0] == 0 && w->xi[1] == 0 && w->xi[2] == 0)
+            continue;
+        out[c++] = (GrHistRec){s->id[w->grain], w->wall, {w->xi[0], w->xi[1], w->xi[2]}};
+    }
+    *nw = c - *np;
+}
+
+/* Every rank's own live histories onto rank 0, in rank order: the order of
+ * one process's list (pairs by first grain, wall hits by grain). */
+static GrStatus gather_histories(GrSim *sim, GrError *err)
+{
+    GrDomain *d = &sim->dom;
+    const GrNeigh *nb = &sim->nb;
+    long room = (sim->rotation ? nb->npairs : 0) + nb->nhits + 1;
+    GrHistRec *mine = malloc((size_t)room * sizeof *mine);
+    if (!mine)
+        return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the histories' gather");
+    long np, nw;
+    own_histories(sim, mine, &np, &nw);
+    long cnt[2] = {np, nw};
+    long *all = d->rank == 0 ? malloc((size_t)d->nranks * 2 * sizeof *all) : NULL;
+    MPI_Gather(cnt, 2, MPI_LONG, all, 2, MPI_LONG, 0, comm_of(d));
+    MPI_Datatype rec;
+    MPI_Type_contiguous((int)sizeof(GrHistRec), MPI_BYTE, &rec);
+    MPI_Type_commit(&rec);
+    int ok = 1;
+    if (d->rank == 0) {
+        long tp = 0, tw = 0;
+        for (int r = 0; r < d->nranks; r++) {
+            tp += all[2 * r];
+            tw += all[2 * r + 1];
+        }
+        if (tp + tw + 1 > d->hist_cap) {
+            GrHistRec *h = realloc(d->hist, (size_t)(tp + tw + 1) * sizeof *h);
+            ok = h != NULL;
+            if (h) {
+                d->hist = h;
+                d->hist_cap = tp + tw + 1;
+            }
+        }
+        /* pairs of every rank first, then the wall hits: two gathers */
+        for (int part = 0; part < 2; part++) {
+            long at = part ? tp : 0;
+            for (int r = 0; r < d->nranks; r++) {
+                d->counts[r] = ok ? (int)all[2 * r + part] : 0;
+                d->displs[r] = (int)at;
+                at += ok ? all[2 * r + part] : 0;
+            }
+            MPI_Gatherv(part ? mine + np : mine, part ? (int)nw : (int)np, rec, d->hist, d->counts,
+                        d->displs, rec, 0, comm_of(d));
+        }
+        d->nhist_pairs = tp;
+        d->nhist_walls = tw;
+    } else {
+        MPI_Gatherv(mine, (int)np, rec, NULL, NULL, NULL, rec, 0, comm_of(d));
+        MPI_Gatherv(mine + np, (int)nw, rec, NULL, NULL, NULL, rec, 0, comm_of(d));
+    }
+    MPI_Type_free(&rec);
+    free(all);
+    free(mine);
+    d->hist_valid = d->rank == 0 && ok;
+    if (!ok)
+        return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the gathered histories");
+    return GR_OK;
+}
+
 GrStatus gr_domain_sync(GrSim *sim, GrError *err)
 {
-    (void)err;
     GrDomain *d = &sim->dom;
     if (!gr_domain_multi(d) || !d->valid || !d->stale)
         return GR_OK;
     GrStore *s = &sim->s;
-    GrNeigh *nb = &sim->nb;
     const double t0 = gr_wall_seconds();
     shares(d, d->gslab_start, NULL, sizeof(GrV4));
     gather(d, s->pos);
@@ -235,38 +370,16 @@ GrStatus gr_domain_sync(GrSim *sim, GrError *err)
         gather(d, s->omg);
         gather(d, s->trq);
     }
-    if (sim->rotation && nb->xi && nb->npairs > 0) {
-        shares(d, d->gslab_start, nb->start, 3 * sizeof(double));
-        gather(d, nb->xi);
-        shares(d, d->gslab_start, nb->start, 1);
-        gather(d, nb->live);
-    }
-    if (nb->nhits > 0) {
-        shares(d, d->ghit_start, NULL, sizeof(GrWallHit));
-        gather(d, nb->hits);
-    }
+    /* the ids and materials: a rebuild moved grains between ranks */
+    shares(d, d->gslab_start, NULL, sizeof *s->id);
+    gather(d, s->id);
+    shares(d, d->gslab_start, NULL, sizeof *s->mat);
+    gather(d, s->mat);
+    GrStatus st = gather_histories(sim, err);
     d->stale = 0;
     d->syncs++;
     d->sync_s += gr_wall_seconds() - t0;
-    return GR_OK;
-}
-
-/* Modelled cost per step of each global slab, as the threads' cut weighs it
- * (neighbour.c's assign_owners): pairs, live pairs, wall hits, grains. */
-static void model_costs(GrSim *sim)
-{
-    GrDomain *d = &sim->dom;
-    const GrNeigh *nb = &sim->nb;
-    for (int k = 0; k < d->gnslab; k++) {
-        int32_t g0 = d->gslab_start[k], g1 = d->gslab_start[k + 1];
-        long live = 0;
-        if (nb->live)
-            for (int32_t p = nb->start[g0]; p < nb->start[g1]; p++)
-                live += nb->live[p];
-        d->slab_cost[k] = 1.5 * (double)(g1 - g0) + (double)(nb->start[g1] - nb->start[g0]) +
-                          4.5 * (double)live +
-                          6.0 * (double)(d->ghit_start[k + 1] - d->ghit_start[k]) + 1.0;
-    }
+    return st;
 }
 
 /* The ranks' speeds from their busy seconds against their modelled work
@@ -315,44 +428,40 @@ static int grow_rec(GrDomain *d, long need)
     return 1;
 }
 
-GrStatus gr_domain_localise(GrSim *sim, GrError *err)
+GrStatus gr_domain_reserve_slabs(GrDomain *d, int ns, GrError *err)
 {
-    GrDomain *d = &sim->dom;
-    GrNeigh *nb = &sim->nb;
-    if (!gr_domain_multi(d)) {
-        d->g0 = 0;
-        d->g1 = -1;
+    if (d->gslab_cap >= ns + 2)
         return GR_OK;
-    }
-    const int ns = nb->nslab, P = d->nranks;
-    if (d->gslab_cap < ns + 2) {
-        long cap = ns + 2;
-        int32_t *a = realloc(d->gslab_start, (size_t)cap * sizeof *a);
-        if (a)
-            d->gslab_start = a;
-        int32_t *b = realloc(d->ghit_start, (size_t)cap * sizeof *b);
-        if (b)
-            d->ghit_start = b;
-        int *o = realloc(d->owner, (size_t)cap * sizeof *o);
-        if (o)
-            d->owner = o;
-        double *c = realloc(d->slab_cost, (size_t)cap * sizeof *c);
-        if (c)
-            d->slab_cost = c;
-        if (!a || !b || !o || !c)
-            return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the domain's slabs");
-        d->gslab_cap = cap;
-    }
-    long recn = (long)(ns + 1) * (3 + 3 * GR_MAX_WALLS);
+    long cap = ns + 2;
+    int32_t *a = realloc(d->gslab_start, (size_t)cap * sizeof *a);
+    if (a)
+        d->gslab_start = a;
+    int32_t *b = realloc(d->ghit_start, (size_t)cap * sizeof *b);
+    if (b)
+        d->ghit_start = b;
+    int *l = realloc(d->gslab_layer, (size_t)cap * sizeof *l);
+    if (l)
+        d->gslab_layer = l;
+    int *o = realloc(d->owner, (size_t)cap * sizeof *o);
+    if (o)
+        d->owner = o;
+    double *c = realloc(d->slab_cost, (size_t)cap * sizeof *c);
+    if (c)
+        d->slab_cost = c;
+    if (!a || !b || !l || !o || !c)
+        return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the domain's slabs");
+    d->gslab_cap = cap;
+    long recn = cap * (3 + 3 * GR_MAX_WALLS);
     if (!grow_rec(d, recn))
         return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the domain's records");
-    d->gnslab = ns;
-    memcpy(d->gslab_start, nb->slab_start, (size_t)(ns + 1) * sizeof *nb->slab_start);
-    memcpy(d->ghit_start, nb->slab_hit_start, (size_t)(ns + 1) * sizeof *nb->slab_hit_start);
-    d->glist = nb->slab_start[ns];
+    return GR_OK;
+}
 
-    /* the cuts: equal modelled cost over the ranks' measured speeds */
-    model_costs(sim);
+void gr_domain_cut_ranks(GrSim *sim)
+{
+    GrDomain *d = &sim->dom;
+    const int ns = d->gnslab, P = d->nranks;
+    /* equal modelled cost over the ranks' measured speeds */
     update_speeds(d);
     double total = 0.0, ssum = 0.0, below = 0.0, acc = 0.0;
     for (int k = 0; k < ns; k++)
@@ -376,33 +485,112 @@ GrStatus gr_domain_localise(GrSim *sim, GrError *err)
             acc += d->slab_cost[k++];
         d->cut[r] = k;
     }
+    /* rank 0's cut everywhere (the costs are reduced sums: never trust
+     * their last bit to agree) */
+    MPI_Bcast(d->cut, P + 1, MPI_INT, 0, comm_of(d));
     for (int r = 0; r < P; r++)
         for (int q = d->cut[r]; q < d->cut[r + 1]; q++)
             d->owner[q] = r;
     d->cuts++;
+}
 
-    /* this rank's view: [the slab below] [its own], numbered with the
-     * global parity (an empty slab first when the slab below is odd) */
+void gr_domain_local_view(GrSim *sim)
+{
+    GrDomain *d = &sim->dom;
+    GrNeigh *nb = &sim->nb;
+    /* [the slab below] [its own], numbered with the global parity (an empty
+     * slab first when the slab below is odd) */
     const int a = d->cut[d->rank], b = d->cut[d->rank + 1];
     d->g0 = d->gslab_start[a];
     d->g1 = d->gslab_start[b];
     if (a == b) {
         nb->nslab = 1;
-        nb->slab_start[0] = nb->slab_start[1] = 0;
-        nb->slab_hit_start[0] = nb->slab_hit_start[1] = 0;
+        nb->slab_start[0] = nb->slab_start[1] = (int32_t)d->g0;
+        d->h0 = d->h1 = d->g0;
     } else {
         const int glo = a > 0 ? a - 1 : 0, off = glo & ~1;
         nb->nslab = b - off;
         for (int l = 0; l <= nb->nslab; l++) {
             int g = off + l < glo ? glo : off + l;
             nb->slab_start[l] = d->gslab_start[g];
-            nb->slab_hit_start[l] = d->ghit_start[g];
         }
+        d->h0 = d->gslab_start[glo];
+        d->h1 = d->gslab_start[b < d->gnslab ? b + 1 : b];
     }
+    d->glist = d->gslab_start[d->gnslab];
     d->valid = 1;
-    d->stale = 0;
+    d->stale = 1; /* the store outside the held grains is the old one */
     d->t_mark = gr_wall_seconds();
-    return GR_OK;
+}
+
+void gr_domain_list_range(const GrSim *sim, long *p0, long *p1)
+{
+    const GrDomain *d = &sim->dom;
+    *p0 = d->h0;
+    *p1 = d->g1 > d->h0 ? d->g1 : d->h0;
+}
+
+void gr_domain_held(const GrSim *sim, long *h0, long *h1)
+{
+    *h0 = sim->dom.h0;
+    *h1 = sim->dom.h1;
+}
+
+/* The local slab list's offset: local slab l is global slab off + l. */
+static int local_offset(const GrDomain *d)
+{
+    const int a = d->cut[d->rank], b = d->cut[d->rank + 1];
+    return a == b ? 0 : ((a > 0 ? a - 1 : 0) & ~1);
+}
+
+int gr_domain_own_slab(const GrSim *sim, int k)
+{
+    const GrDomain *d = &sim->dom;
+    if (!gr_domain_multi(d))
+        return 1;
+    const int g = local_offset(d) + k;
+    return d->cut[d->rank] < d->cut[d->rank + 1] && g >= d->cut[d->rank] && g < d->cut[d->rank + 1];
+}
+
+double gr_domain_sum_slabs(GrSim *sim, const double *part)
+{
+    GrDomain *d = &sim->dom;
+    if (!gr_domain_multi(d) || !d->valid) {
+        double u = 0.0;
+        for (int k = 0; k < sim->nb.nslab; k++)
+            u += part[k];
+        return u;
+    }
+    const int a = d->cut[d->rank], b = d->cut[d->rank + 1], off = local_offset(d);
+    for (int k = a; k < b; k++)
+        d->rec[k] = part[k - off];
+    for (int q = 0; q < d->nranks; q++) {
+        d->counts[q] = d->cut[q + 1] - d->cut[q];
+        d->displs[q] = d->cut[q];
+    }
+    MPI_Allgatherv(MPI_IN_PLACE, 0, MPI_DATATYPE_NULL, d->rec, d->counts, d->displs, MPI_DOUBLE,
+                   comm_of(d));
+    double u = 0.0;
+    for (int k = 0; k < d->gnslab; k++)
+        u += d->rec[k];
+    return u;
+}
+
+long gr_domain_in_silo(GrSim *sim)
+{
+    GrDomain *d = &sim->dom;
+    if (!gr_domain_multi(d) || !d->valid || !d->stale)
+        return gr_grains_in_silo(sim);
+    const GrStore *s = &sim->s;
+    const double zb = sim->base_wall >= 0 ? sim->silo.base_z : -INFINITY;
+    long in = 0;
+    for (long i = d->g0; i < d->g1; i++)
+        in += !GR_GONE(s->pos[i]) && s->pos[i].z > zb;
+    /* the grains that arrived since the rebuild: every rank has them */
+    for (long i = d->glist; d->rank == 0 && i < s->n; i++)
+        in += !GR_GONE(s->pos[i]) && s->pos[i].z > zb;
+    MPI_Allreduce(MPI_IN_PLACE, &in, 1, MPI_LONG, MPI_SUM, comm_of(d));
+    return in;
 }
 
 /* The step's modelled work of this rank, for its speed. */
@@ -491,7 +679,7 @@ void gr_domain_forces_done(GrSim *sim, const GrSlabStat *st)
     const int nw = sim->scene.nwalls;
     const int R = 3 + 3 * nw;
     const int a = d->cut[d->rank], b = d->cut[d->rank + 1];
-    const int off = a == b ? 0 : ((a > 0 ? a - 1 : 0) & ~1);
+    const int off = local_offset(d);
     d->busy += gr_wall_seconds() - d->t_mark;
     d->work += my_cost(d);
     d->steps++;
@@ -503,7 +691,8 @@ void gr_domain_forces_done(GrSim *sim, const GrSlabStat *st)
         r[0] = x->max_overlap;
         r[1] = (double)x->max_grain;
         r[2] = (double)x->contacts;
-        gr_hits_force(nb, d->ghit_start[k], d->ghit_start[k + 1], nw, (double(*)[3])(r + 3));
+        gr_hits_force(nb, nb->slab_hit_start[k - off], nb->slab_hit_start[k - off + 1], nw,
+                      (double(*)[3])(r + 3));
     }
     for (int q = 0; q < d->nranks; q++) {
         d->counts[q] = (d->cut[q + 1] - d->cut[q]) * R;

@@ -1,17 +1,21 @@
-/* The MPI domain decomposition (domain.c): ranks own contiguous ranges of
- * whole slabs along z; every rank keeps the whole store in the canonical
- * (sorted) order, current for its own slabs and the two ghost slabs beside
- * them between sync points, and whole after each sync (gr_domain_sync).
+/* The MPI domain decomposition (domain.c, migrate.c): ranks own contiguous
+ * ranges of whole slabs along z. A rank holds its own slabs' grains and one
+ * ghost slab on either side, in the store's global order (a grain's index is
+ * the one it has on one process); the rest of its store is stale between
+ * sync points (gr_domain_sync gathers every rank's grains into it).
  *
- * Why the bits do not depend on the rank count: the neighbour rebuild runs on
- * the whole store on every rank, so the grain order, the slabs and the pair
- * list are those of one process; a rank's force pass runs its slabs and the
- * slab below them (its ghost slab, whose pairs reach its grains), numbered
- * with the global parity, so every grain's force is summed in the serial
- * order; the pairs of a ghost slab are computed by both ranks on the same
- * inputs (identical forces and histories, each keeping its own grains'
- * forces); the walls' forces are per-slab partial sums added in slab order on
- * any rank count. Without MPI (or on one rank) all of this is a no-op. */
+ * Why the bits do not depend on the rank count: the neighbour rebuild
+ * (migrate.c) makes, from reductions over the ranks, the grid, the global
+ * grain order, the slabs and each grain's index that one process would make;
+ * each rank then builds the list of its ghost slab below and its own slabs,
+ * the same pairs in the same order as one process's list there. A rank's
+ * force pass runs its slabs and the slab below them (whose pairs reach its
+ * grains), numbered with the global parity, so every grain's force is summed
+ * in the serial order; the pairs of a ghost slab are computed by both ranks
+ * on the same inputs (identical forces and histories, each keeping its own
+ * grains' forces); the walls' forces and the stored energy are per-slab
+ * partial sums added in slab order on any rank count. Without MPI (or on one
+ * rank) all of this is a no-op. */
 #ifndef GRANARY_DOMAIN_H
 #define GRANARY_DOMAIN_H
 
@@ -28,11 +32,13 @@ typedef struct GrDomain {
     /* the global slabs of the last rebuild: grains and wall hits */
     int gnslab;
     int32_t *gslab_start, *ghit_start; /* gnslab + 1 */
+    int *gslab_layer;                  /* the cell layer each global slab starts at */
     int *owner;                        /* per global slab */
     long gslab_cap;
     int *cut;    /* nranks + 1: rank r owns global slabs [cut[r], cut[r + 1]) */
     long g0, g1; /* the grains this rank integrates (the whole store on one process) */
-    long glist;  /* grains in the last rebuild's list (the rest arrived since) */
+    long h0, h1; /* the grains it holds: its ghost slab below, its own, its ghost slab above */
+    long glist;  /* grains in the last rebuild's global order (the rest arrived since) */
     /* measured balance: this rank's busy seconds and modelled work since the
      * last cut, and every rank's relative speed */
     double busy, work, t_mark;
@@ -43,6 +49,25 @@ typedef struct GrDomain {
     int *counts, *displs;
     double *rec, *tmp;
     long rec_cap;
+    /* the rebuild's (migrate.c): per cell layer the grains, modelled cost,
+     * first grain and the ranks holding it; the grains, pair and wall
+     * histories sent and received; the grains this rank sorts */
+    long *layer_n;
+    double *layer_cost;
+    int32_t *layer_start;
+    int *layer_qlo, *layer_qhi;
+    long layer_cap;
+    void *sbuf[3], *rbuf[3], *cand;
+    long sbuf_cap[3], rbuf_cap[3], cand_cap;
+    int32_t *cursor;
+    long cursor_cap;
+    long migrated;    /* grains received from other ranks at the last rebuild */
+    double rebuild_s; /* seconds in the rebuilds' exchanges and sorts */
+    /* the live histories of every rank's own slabs in the global order,
+     * gathered on rank 0 at each sync (what a saved state holds) */
+    struct GrHistRec *hist;
+    long nhist_pairs, nhist_walls, hist_cap;
+    int hist_valid;
     /* measurements: grains received as ghosts per step, bytes moved per step
      * by the ghost exchange, and rebuilds' cuts */
     long ghosts;
@@ -63,13 +88,43 @@ void gr_domain_free(GrDomain *d);
 /* The whole state is the same on every rank (created, restored): the next
  * rebuild needs no gather. */
 void gr_domain_reset(GrSim *sim);
-/* Every rank's grains, histories and wall hits gathered into every rank's
- * store when some rank changed them since the last sync. */
+/* Every rank's grains gathered into every rank's store when some rank
+ * changed them since the last sync, and the live histories of every rank's
+ * own slabs onto rank 0 (for a saved state). */
 GrStatus gr_domain_sync(GrSim *sim, GrError *err);
-/* After a rebuild of the whole store: the ranks' cuts (from the modelled
- * cost of the slabs and the ranks' measured speeds) and this rank's local
- * view of the slabs (its ghost slab, its own, the global parity). */
-GrStatus gr_domain_localise(GrSim *sim, GrError *err);
+/* The rebuild's part on several ranks (migrate.c), after the old list's live
+ * histories were collected: the grid and the slabs over every rank's grains,
+ * the ranks' cuts (from the modelled cost of the slabs and the ranks'
+ * measured speeds), each grain with its pair and wall histories sent to the
+ * ranks that hold it next, this rank's grains sorted into their global
+ * places, the histories left as carries keyed by the old global order, and
+ * this rank's local view of the slabs (its ghost slab, its own, the global
+ * parity). */
+GrStatus gr_domain_migrate(GrSim *sim, GrError *err);
+/* domain.c for migrate.c: room for ns global slabs; the ranks' cuts from
+ * the slabs' modelled costs and the measured speeds (rank 0's everywhere);
+ * this rank's local slab list and grain ranges from the cuts. */
+GrStatus gr_domain_reserve_slabs(GrDomain *d, int ns, GrError *err);
+void gr_domain_cut_ranks(GrSim *sim);
+void gr_domain_local_view(GrSim *sim);
+/* The grains whose pairs this rank's list holds, and the grains it holds. */
+void gr_domain_list_range(const GrSim *sim, long *p0, long *p1);
+void gr_domain_held(const GrSim *sim, long *h0, long *h1);
+/* Whether slab k of the local slab list is this rank's own (always on one
+ * process). */
+int gr_domain_own_slab(const GrSim *sim, int k);
+/* The sum in global slab order of per-slab values (part[k] for the local
+ * slab k; other ranks' own slabs gathered), the same on every rank. */
+double gr_domain_sum_slabs(GrSim *sim, const double *part);
+/* The grains in the scene and above the base, counted over every rank's own
+ * grains (no sync needed). */
+long gr_domain_in_silo(GrSim *sim);
+/* A live history of a saved state: a pair of grain ids, or a grain id and a
+ * wall index. */
+typedef struct GrHistRec {
+    int64_t a, b;
+    double xi[3];
+} GrHistRec;
 /* After the drift: the drift's findings combined over the ranks in rank
  * order (tot: this rank's in, every rank's out), and meanwhile the ghost
  * slabs' positions, velocities and spins from the ranks beside. */

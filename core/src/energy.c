@@ -56,46 +56,57 @@ static double contact_energy(const GrPairCoef *c, double rstar, double delta, co
     return e + 0.5 * kt * (xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]);
 }
 
-/* Elastic energy in the grain-grain and grain-wall contacts, from the
- * neighbour list and the wall hits as the last force pass left them. */
-static double stored_energy(const GrSim *sim)
+/* Elastic energy in the grain-grain and grain-wall contacts of slab k, from
+ * the neighbour list and the wall hits as the last force pass left them. */
+static double slab_stored_energy(const GrSim *sim, int k)
 {
     const GrStore *s = &sim->s;
     const GrNeigh *nb = &sim->nb;
     double u = 0.0;
-    if (nb->start) {
-        for (long i = 0; i < nb->nlist_grains && i < s->n; i++) {
-            const GrV4 a = s->pos[i];
-            if (GR_GONE(a))
+    for (long i = nb->slab_start[k]; nb->start && i < nb->slab_start[k + 1]; i++) {
+        const GrV4 a = s->pos[i];
+        if (GR_GONE(a))
+            continue;
+        for (int32_t p = nb->start[i]; p < nb->start[i + 1]; p++) {
+            const GrV4 b = s->pos[nb->j[p]];
+            if (GR_GONE(b))
                 continue;
-            for (int32_t k = nb->start[i]; k < nb->start[i + 1]; k++) {
-                const GrV4 b = s->pos[nb->j[k]];
-                if (GR_GONE(b))
-                    continue;
-                double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
-                double delta = a.w + b.w - sqrt(dx * dx + dy * dy + dz * dz);
-                if (!(delta > 0.0))
-                    continue;
-                static const double none[3] = {0, 0, 0};
-                const double *xi = sim->rotation && nb->xi ? &nb->xi[3 * k] : none;
-                u += contact_energy(&sim->coef[s->mat[i]][s->mat[nb->j[k]]],
-                                    a.w * b.w / (a.w + b.w), delta, xi);
-            }
+            double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
+            double delta = a.w + b.w - sqrt(dx * dx + dy * dy + dz * dz);
+            if (!(delta > 0.0))
+                continue;
+            static const double none[3] = {0, 0, 0};
+            const double *xi = sim->rotation && nb->xi ? &nb->xi[3 * p] : none;
+            u += contact_energy(&sim->coef[s->mat[i]][s->mat[nb->j[p]]], a.w * b.w / (a.w + b.w),
+                                delta, xi);
         }
     }
-    for (long k = 0; k < nb->nhits; k++) {
-        const GrWallHit *h = &nb->hits[k];
-        const GrV4 p = s->pos[h->grain];
+    for (long h = nb->slab_hit_start[k]; h < nb->slab_hit_start[k + 1]; h++) {
+        const GrWallHit *hit = &nb->hits[h];
+        const GrV4 p = s->pos[hit->grain];
         if (GR_GONE(p))
             continue;
         double n[3], vw[3] = {0, 0, 0};
-        double delta = gr_wall_contact(sim, h->wall, &p, n, vw);
+        double delta = gr_wall_contact(sim, hit->wall, &p, n, vw);
         if (!(delta > 0.0))
             continue;
-        const GrWall *w = &sim->scene.walls[h->wall];
-        u += contact_energy(&sim->coef[s->mat[h->grain]][w->material], p.w, delta, h->xi);
+        const GrWall *w = &sim->scene.walls[hit->wall];
+        u += contact_energy(&sim->coef[s->mat[hit->grain]][w->material], p.w, delta, hit->xi);
     }
     return u;
+}
+
+/* The stored energy of every slab, summed in slab order (on several ranks
+ * each rank's own slabs, gathered: the same sum on any rank count). */
+static double stored_energy(GrSim *sim)
+{
+    const GrNeigh *nb = &sim->nb;
+    if (nb->rebuilds == 0) /* (no list yet: on every rank alike) */
+        return 0.0;
+    double part[GR_MAX_SLABS];
+    for (int k = 0; k < nb->nslab; k++)
+        part[k] = gr_domain_own_slab(sim, k) ? slab_stored_energy(sim, k) : 0.0;
+    return gr_domain_sum_slabs(sim, part);
 }
 
 void gr_energy_reset(GrSim *sim)

@@ -54,8 +54,11 @@ typedef struct GrNeigh {
     long cont_cap[GR_MAX_OWNERS];
     long npairs, cap;
     long start_cap;
-    long nlist_grains; /* grains present when the list was built */
-    int one_mat;       /* the material of every grain in the list, -1 mixed */
+    /* the grains whose pairs the list holds: [list_lo, list_hi) (the whole
+     * store on one process; on several ranks a rank's ghost slab below and
+     * its own slabs, domain.h) */
+    long list_lo, list_hi;
+    int one_mat; /* the material of every grain in the list, -1 mixed */
     /* cells */
     double cell; /* cell edge (m) */
     double lo[3];
@@ -103,8 +106,28 @@ typedef struct GrNeigh {
     int restored; /* carries were set by gr_sim_restore: keep them */
 } GrNeigh;
 
+/* The cell holding position p (clamped to the grid), z-major. */
+static inline long gr_cell_of(const GrNeigh *nb, const GrV4 *p)
+{
+    int ix = (int)((p->x - nb->lo[0]) / nb->cell);
+    int iy = (int)((p->y - nb->lo[1]) / nb->cell);
+    int iz = (int)((p->z - nb->lo[2]) / nb->cell);
+    ix = ix < 0 ? 0 : (ix >= nb->dims[0] ? nb->dims[0] - 1 : ix);
+    iy = iy < 0 ? 0 : (iy >= nb->dims[1] ? nb->dims[1] - 1 : iy);
+    iz = iz < 0 ? 0 : (iz >= nb->dims[2] ? nb->dims[2] - 1 : iz);
+    return ((long)iz * nb->dims[1] + iy) * nb->dims[0] + ix;
+}
+
 /* neighbour.c */
 GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err);
+/* The cell grid over the box [lo, hi] of live grains (coarser cells when
+ * the box is huge). */
+GrStatus gr_neigh_grid(GrSim *sim, const double lo[3], const double hi[3], long live, GrError *err);
+/* The slab cut of n grains over layers cell layers (neighbour.c says how);
+ * returns the slab count. */
+int gr_neigh_cut_slabs(long n, int layers, const int32_t *at, long stride, int32_t *start,
+                       int *layer);
+
 /* Room for n carried histories before the first rebuild (a restored state). */
 GrStatus gr_neigh_reserve_carries(GrSim *sim, long n, GrError *err);
 void gr_neigh_free(GrNeigh *nb);

@@ -111,7 +111,7 @@ static GrStatus collect_carry(GrSim *sim, GrError *err)
         const GrV4 *pos = sim->s.pos;
         int32_t *restrict pi = nb->pi, *restrict jj = nb->j;
         double *restrict xi = nb->xi;
-        for (long i = 0; i < nb->nlist_grains && i < n; i++) {
+        for (long i = nb->list_lo; i < nb->list_hi && i < n; i++) {
             for (int32_t k = nb->start[i]; k < nb->start[i + 1]; k++) {
                 const double x0 = xi[3 * k], x1 = xi[3 * k + 1], x2 = xi[3 * k + 2];
                 const int32_t jk = jj[k];
@@ -132,14 +132,14 @@ static GrStatus collect_carry(GrSim *sim, GrError *err)
         long c = 0;
         /* only grains that were in the list when it was built have entries;
          * a pair not live has a zero history (forces.c) */
-        long nlist = nb->nlist_grains;
+        long nlist = nb->list_hi;
         /* written always, kept when carried (c <= k: entry k is read before
          * anything is written over it): whether a pair carries a history is
          * a coin toss, a branch on it mispredicted every other pair */
         int32_t *restrict pi = nb->pi, *restrict jj = nb->j;
         double *restrict xi = nb->xi;
         const uint8_t *restrict live = nb->live;
-        for (long i = 0; i < nlist && i < n; i++) {
+        for (long i = nb->list_lo; i < nlist && i < n; i++) {
             for (int32_t k = nb->start[i]; k < nb->start[i + 1]; k++) {
                 const double x0 = xi[3 * k], x1 = xi[3 * k + 1], x2 = xi[3 * k + 2];
                 const int32_t jk = jj[k];
@@ -173,7 +173,6 @@ static GrStatus collect_carry(GrSim *sim, GrError *err)
 static GrStatus make_grid(GrSim *sim, GrError *err)
 {
     GrStore *s = &sim->s;
-    GrNeigh *nb = &sim->nb;
     double lo0 = INFINITY, lo1 = INFINITY, lo2 = INFINITY;
     double hi0 = -INFINITY, hi1 = -INFINITY, hi2 = -INFINITY;
     long live = 0;
@@ -195,7 +194,15 @@ static GrStatus make_grid(GrSim *sim, GrError *err)
         hi1 = p.y > hi1 ? p.y : hi1;
         hi2 = p.z > hi2 ? p.z : hi2;
     }
-    double lo[3] = {lo0, lo1, lo2}, hi[3] = {hi0, hi1, hi2};
+    const double lo[3] = {lo0, lo1, lo2}, hi[3] = {hi0, hi1, hi2};
+    return gr_neigh_grid(sim, lo, hi, live, err);
+}
+
+GrStatus gr_neigh_grid(GrSim *sim, const double lo_in[3], const double hi_in[3], long live,
+                       GrError *err)
+{
+    GrNeigh *nb = &sim->nb;
+    double lo[3] = {lo_in[0], lo_in[1], lo_in[2]}, hi[3] = {hi_in[0], hi_in[1], hi_in[2]};
     if (live == 0) {
         lo[0] = lo[1] = lo[2] = 0;
         hi[0] = hi[1] = hi[2] = 0;
@@ -228,17 +235,6 @@ static GrStatus make_grid(GrSim *sim, GrError *err)
     return GR_OK;
 }
 
-static inline long cell_of(const GrNeigh *nb, const GrV4 *p)
-{
-    int ix = (int)((p->x - nb->lo[0]) / nb->cell);
-    int iy = (int)((p->y - nb->lo[1]) / nb->cell);
-    int iz = (int)((p->z - nb->lo[2]) / nb->cell);
-    ix = ix < 0 ? 0 : (ix >= nb->dims[0] ? nb->dims[0] - 1 : ix);
-    iy = iy < 0 ? 0 : (iy >= nb->dims[1] ? nb->dims[1] - 1 : iy);
-    iz = iz < 0 ? 0 : (iz >= nb->dims[2] ? nb->dims[2] - 1 : iz);
-    return ((long)iz * nb->dims[1] + iy) * nb->dims[0] + ix;
-}
-
 #define GATHER(type, arr)                                                                          \
     do {                                                                                           \
         if (arr) {                                                                                 \
@@ -265,7 +261,7 @@ static GrStatus sort_grains(GrSim *sim, GrError *err)
      * histogram's increments collide) */
 #pragma omp parallel for num_threads(nt) if (nold > PARALLEL_GRAINS)
     for (long i = 0; i < nold; i++) {
-        nb->cellof[i] = GR_GONE(s->pos[i]) ? -1 : (int32_t)cell_of(nb, &s->pos[i]);
+        nb->cellof[i] = GR_GONE(s->pos[i]) ? -1 : (int32_t)gr_cell_of(nb, &s->pos[i]);
         nb->inverse[i] = -1;
     }
     for (long i = 0; i < nold; i++)
@@ -310,13 +306,12 @@ static GrStatus sort_grains(GrSim *sim, GrError *err)
 
 /* Slabs: whole z-layers of cells, balanced by grain count; their number
  * depends on the grains alone, never on the thread or rank count (the cuts
- * decide the order of the sums). */
-static void cut_slabs(GrSim *sim)
+ * decide the order of the sums). at[L * stride] is the first grain of cell
+ * layer L (L = 0 .. layers); the slab starts go to start, the layer each
+ * begins at to layer when given. */
+int gr_neigh_cut_slabs(long n, int layers, const int32_t *at, long stride, int32_t *start,
+                       int *layer)
 {
-    GrNeigh *nb = &sim->nb;
-    long n = sim->s.n;
-    int layers = nb->dims[2];
-    long per_layer = (long)nb->dims[0] * nb->dims[1];
     long want = n / GRAINS_PER_SLAB > BASE_SLABS ? n / GRAINS_PER_SLAB : BASE_SLABS;
     if (n < SMALL_SCENE) /* fewer, of SMALL_PER_SLAB grains */
         want = n < SMALL_GRAINS ? 1 : n / SMALL_PER_SLAB;
@@ -327,20 +322,26 @@ static void cut_slabs(GrSim *sim)
         ns &= ~1; /* even: the two colour phases pair up */
     if (ns < 2)
         ns = 1;
-    nb->nslab = ns;
-    nb->slab_start[0] = 0;
+    start[0] = 0;
+    if (layer)
+        layer[0] = 0;
     int L = 0;
     for (int k = 1; k < ns; k++) {
         long target = n * k / ns;
         /* at least one layer per slab, leaving enough layers for the rest */
         int Lmin = L + 1, Lmax = layers - (ns - k);
         int Lk = Lmin;
-        while (Lk < Lmax && nb->cell_start[(long)Lk * per_layer] < target)
+        while (Lk < Lmax && at[(long)Lk * stride] < target)
             Lk++;
-        nb->slab_start[k] = nb->cell_start[(long)Lk * per_layer];
+        start[k] = at[(long)Lk * stride];
+        if (layer)
+            layer[k] = Lk;
         L = Lk;
     }
-    nb->slab_start[ns] = (int32_t)n;
+    start[ns] = (int32_t)n;
+    if (layer)
+        layer[ns] = layers;
+    return ns;
 }
 
 /* The candidate neighbours j > i of grain i, in ascending j: its own cell
@@ -352,7 +353,7 @@ static inline int candidate_ranges(const GrNeigh *nb, long i, const GrV4 *pi, in
     static const int8_t fwd[14][3] = {{0, 0, 0},   {1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},
                                       {-1, -1, 1}, {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1},
                                       {1, 0, 1},   {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
-    long c = cell_of(nb, pi);
+    long c = gr_cell_of(nb, pi);
     int nx = nb->dims[0], ny = nb->dims[1], nz = nb->dims[2];
     int ix = (int)(c % nx), iy = (int)((c / nx) % ny), iz = (int)(c / ((long)nx * ny));
     int nr = 0;
@@ -421,14 +422,15 @@ static int grow_list(GrNeigh *nb, long cap, int histories)
 
 /* Where each carried history goes in the new list: its grains mapped to the
  * new order, its pair found by bisection among the new pairs of its first
- * grain (still in the scan's regions: thread t's grains [n t / nt,
- * n (t+1) / nt) from buf + t region). The new index replaces pi[c], -1 when
- * the pair is gone; a pair whose grains swapped order takes the history with
- * its sign flipped. */
-static void place_carries(GrSim *sim, const int32_t *buf, long region, int nt)
+ * grain (still in the scan's regions: thread t's grains [p0 + m t / nt,
+ * p0 + m (t+1) / nt) from buf + t region, m = p1 - p0). The new index
+ * replaces pi[c], -1 when the pair is gone or its first grain has no pairs in
+ * this list (on several ranks: another rank's); a pair whose grains swapped
+ * order takes the history with its sign flipped. */
+static void place_carries(GrSim *sim, long p0, long p1, const int32_t *buf, long region, int nt)
 {
     GrNeigh *nb = &sim->nb;
-    const long n = sim->s.n;
+    const long n = p1 - p0;
     const int32_t *inv = nb->inverse;
 #pragma omp parallel for num_threads(nt) if (nb->ncarry > 20000)
     for (long c = 0; c < nb->ncarry; c++) {
@@ -443,13 +445,16 @@ static void place_carries(GrSim *sim, const int32_t *buf, long region, int nt)
             b = t;
             sgn = -1.0;
         }
+        if (a < p0 || a >= p1)
+            continue;
         /* the thread whose range holds a */
-        int t = (int)(((long)a * nt) / n);
-        while (t + 1 < nt && n * (t + 1) / nt <= a)
+        const long ra = a - p0;
+        int t = (int)((ra * nt) / n);
+        while (t + 1 < nt && n * (t + 1) / nt <= ra)
             t++;
-        while (t > 0 && n * t / nt > a)
+        while (t > 0 && n * t / nt > ra)
             t--;
-        const long i0 = n * t / nt;
+        const long i0 = p0 + n * t / nt;
         const int32_t *js = buf + (long)t * region + (nb->start[a] - nb->start[i0]);
         const int32_t cnt = nb->start[a + 1] - nb->start[a];
         int32_t lo = 0, hi = cnt;
@@ -518,18 +523,18 @@ static void move_carries(GrNeigh *nb, long np, int nt)
  * into the CSR list at offsets known from the counts. A region that fills up
  * makes the scan run again with twice the room (only when the list grew a
  * lot, or at the first build, whose guess is 8 pairs per grain). */
-static GrStatus build_pairs(GrSim *sim, GrError *err)
+static GrStatus build_pairs(GrSim *sim, long p0, long p1, GrError *err)
 {
     GrNeigh *nb = &sim->nb;
-    long n = sim->s.n;
+    const long n = p1 - p0; /* the grains whose pairs this list holds */
     int nt = sim->threads < GR_MAX_OWNERS ? sim->threads : GR_MAX_OWNERS;
     if (n <= 8192 || nt < 1)
         nt = 1;
     long cap_start = nb->start_cap;
-    if (!grow((void **)&nb->start, &cap_start, n + 1, sizeof *nb->start))
+    if (!grow((void **)&nb->start, &cap_start, p1 + 1, sizeof *nb->start))
         return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the neighbour list");
     nb->start_cap = cap_start;
-    nb->start[0] = 0;
+    nb->start[p0] = 0;
     long used[GR_MAX_OWNERS];
     size_t bytes = (size_t)(8 * n + 4096) * sizeof(int32_t);
     if (xi_room(nb) > bytes)
@@ -545,7 +550,7 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
 #pragma omp parallel num_threads(nt) reduction(| : full)
         {
             const int t = omp_get_thread_num();
-            const long i0 = n * t / nt, i1 = n * (t + 1) / nt;
+            const long i0 = p0 + n * t / nt, i1 = p0 + n * (t + 1) / nt;
             int32_t *out = buf + (long)t * region;
             long u = 0;
             for (long i = i0; i < i1; i++) {
@@ -567,9 +572,9 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
             break;
         bytes *= 2;
     }
-    for (long i = 0; i < n; i++)
+    for (long i = p0; i < p1; i++)
         nb->start[i + 1] += nb->start[i];
-    long np = nb->start[n];
+    long np = nb->start[p1];
     long cap = nb->cap;
     if (np > cap || !nb->j) { /* never NULL: the fill pass offsets into it */
         const int in_xi = nb->xi && buf == (int32_t *)(void *)(nb->xi + 3 * nb->ncarry);
@@ -579,26 +584,30 @@ static GrStatus build_pairs(GrSim *sim, GrError *err)
         if (in_xi)
             buf = (int32_t *)(void *)(nb->xi + 3 * nb->ncarry);
     }
-    place_carries(sim, buf, region, nt);
+    place_carries(sim, p0, p1, buf, region, nt);
 #pragma omp parallel num_threads(nt)
     {
         const int t = omp_get_thread_num();
-        const long i0 = n * t / nt;
+        const long i0 = p0 + n * t / nt;
         if (used[t] > 0)
             memmove(nb->j + nb->start[i0], buf + (long)t * region, (size_t)used[t] * sizeof *nb->j);
     }
     if (sim->rotation)
         move_carries(nb, np, nt);
 #pragma omp parallel for schedule(static) num_threads(nt)
-    for (long i = 0; i < n; i++)
+    for (long i = p0; i < p1; i++)
         for (int32_t p = nb->start[i]; p < nb->start[i + 1]; p++)
             nb->pi[p] = (int32_t)i;
     nb->ncarry = 0;
     nb->npairs = np;
-    nb->nlist_grains = n;
-    /* one material: the force pass takes the pair coefficients as constants */
-    nb->one_mat = n > 0 ? sim->s.mat[0] : -1;
-    for (long i = 1; i < n && nb->one_mat >= 0; i++)
+    nb->list_lo = p0;
+    nb->list_hi = p1;
+    /* one material: the force pass takes the pair coefficients as constants
+     * (over the grains this process holds: its ghosts are its pairs' too) */
+    long h0 = 0, h1 = sim->s.n;
+    gr_domain_held(sim, &h0, &h1);
+    nb->one_mat = h1 > h0 ? sim->s.mat[h0] : -1;
+    for (long i = h0 + 1; i < h1 && nb->one_mat >= 0; i++)
         if (sim->s.mat[i] != nb->one_mat)
             nb->one_mat = -1;
     return GR_OK;
@@ -847,33 +856,33 @@ static size_t working_set_bytes(const GrSim *sim)
 GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err)
 {
     GrNeigh *nb = &sim->nb;
-    /* on several ranks: the whole store on every rank first, in its global
-     * slabs (the list, the grid and the cuts are made from the whole) */
-    GrStatus st = gr_domain_sync(sim, err);
-    if (st == GR_OK && gr_domain_multi(&sim->dom) && sim->dom.valid) {
-        nb->nslab = sim->dom.gnslab;
-        memcpy(nb->slab_start, sim->dom.gslab_start, (size_t)(nb->nslab + 1) * sizeof(int32_t));
-        memcpy(nb->slab_hit_start, sim->dom.ghit_start, (size_t)(nb->nslab + 1) * sizeof(int32_t));
-    }
-    if (st == GR_OK)
-        st = collect_carry(sim, err);
-    if (st == GR_OK)
+    /* on several ranks the grid, the order and the slabs come from every
+     * rank's grains, and each rank lists its own slabs' pairs (migrate.c) */
+    const int multi = gr_domain_multi(&sim->dom);
+    GrStatus st = collect_carry(sim, err);
+    if (st == GR_OK && !multi)
         st = first_room(sim, err);
     if (st != GR_OK)
         return st;
-    st = make_grid(sim, err);
-    if (st != GR_OK)
-        return st;
-    st = sort_grains(sim, err);
-    if (st != GR_OK)
-        return st;
-    cut_slabs(sim);
-    st = build_pairs(sim, err);
-    if (st != GR_OK)
-        return st;
-    st = build_hits(sim, err);
+    long p0 = 0, p1 = 0;
+    if (multi) {
+        st = gr_domain_migrate(sim, err);
+        if (st != GR_OK)
+            return st;
+        gr_domain_list_range(sim, &p0, &p1);
+    } else {
+        st = make_grid(sim, err);
+        if (st == GR_OK)
+            st = sort_grains(sim, err);
+        if (st != GR_OK)
+            return st;
+        nb->nslab = gr_neigh_cut_slabs(sim->s.n, nb->dims[2], nb->cell_start,
+                                       (long)nb->dims[0] * nb->dims[1], nb->slab_start, NULL);
+        p1 = sim->s.n;
+    }
+    st = build_pairs(sim, p0, p1, err);
     if (st == GR_OK)
-        st = gr_domain_localise(sim, err);
+        st = build_hits(sim, err);
     if (st != GR_OK)
         return st;
     assign_owners(sim);

@@ -62,6 +62,8 @@ static GrStatus sync_point(GrSim *sim, const GrObserver *obs, GrError *err)
     if (st != GR_OK)
         return st;
     st = gr_neigh_rebuild(sim, err);
+    if (st == GR_OK) /* (on several ranks the rebuild moved grains) */
+        st = gr_domain_sync(sim, err);
     if (st != GR_OK)
         return st;
     sim->run.last_sync_step = sim->run.step;
@@ -309,12 +311,8 @@ static const char *stage_condition(GrSim *sim, int *timeout, GrError *err, GrSta
                 *fail = fs;
                 return "error";
             }
-            fs = gr_domain_sync(sim, err); /* the whole store (on several ranks) */
-            if (fs != GR_OK) {
-                *fail = fs;
-                return "error";
-            }
-            long in = gr_grains_in_silo(sim);
+            /* counted over the ranks' own grains: no sync */
+            long in = gr_domain_in_silo(sim);
             run->in_silo = in;
             if (in <= st->grains_left)
                 return "condition";

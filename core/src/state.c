@@ -368,13 +368,25 @@ GrStatus gr_sim_save(const GrSim *sim, GrState *out, GrError *err)
     long n = 0;
     for (long i = 0; i < s->n; i++)
         n += !GR_GONE(s->pos[i]);
+    /* on several ranks the list is each rank's own: the histories are those
+     * the last sync gathered on rank 0 (domain.c), in the same order */
+    const GrDomain *d = &sim->dom;
+    const int gathered = gr_domain_multi(d) && d->valid;
+    if (gathered && !d->hist_valid)
+        return gr_error_set(err, GR_ERR_INVALID, NULL,
+                            "on several ranks a state is saved on rank 0, after a sync");
     long np = 0;
-    if (sim->rotation && nb->start)
+    if (gathered)
+        np = d->nhist_pairs;
+    else if (sim->rotation && nb->start)
         for (long k = 0; k < nb->npairs; k++)
             np += nb->xi[3 * k] != 0 || nb->xi[3 * k + 1] != 0 || nb->xi[3 * k + 2] != 0;
     long nw = 0;
-    for (long k = 0; k < nb->nhits; k++)
-        nw += nb->hits[k].xi[0] != 0 || nb->hits[k].xi[1] != 0 || nb->hits[k].xi[2] != 0;
+    if (gathered)
+        nw = d->nhist_walls;
+    else
+        for (long k = 0; k < nb->nhits; k++)
+            nw += nb->hits[k].xi[0] != 0 || nb->hits[k].xi[1] != 0 || nb->hits[k].xi[2] != 0;
     size_t n3 = (size_t)(n ? n : 1) * 3;
     out->n = n;
     out->id = malloc((n ? n : 1) * sizeof *out->id);
@@ -421,8 +433,20 @@ GrStatus gr_sim_save(const GrSim *sim, GrState *out, GrError *err)
         c++;
     }
     c = 0;
-    if (np)
-        for (long i = 0; i < nb->nlist_grains; i++)
+    for (long k = 0; gathered && k < np + nw; k++) {
+        const GrHistRec *h = &d->hist[k];
+        if (k < np) {
+            out->pair_a[k] = h->a;
+            out->pair_b[k] = h->b;
+            memcpy(&out->pair_xi[3 * k], h->xi, sizeof h->xi);
+        } else {
+            out->wall_grain[k - np] = h->a;
+            out->wall_index[k - np] = (int32_t)h->b;
+            memcpy(&out->wall_xi[3 * (k - np)], h->xi, sizeof h->xi);
+        }
+    }
+    if (np && !gathered)
+        for (long i = nb->list_lo; i < nb->list_hi; i++)
             for (int32_t k = nb->start[i]; k < nb->start[i + 1]; k++) {
                 const double *x = &nb->xi[3 * k];
                 if (x[0] == 0 && x[1] == 0 && x[2] == 0)
@@ -433,7 +457,7 @@ GrStatus gr_sim_save(const GrSim *sim, GrState *out, GrError *err)
                 c++;
             }
     c = 0;
-    for (long k = 0; k < nb->nhits; k++) {
+    for (long k = 0; !gathered && k < nb->nhits; k++) {
         const GrWallHit *h = &nb->hits[k];
         if (h->xi[0] == 0 && h->xi[1] == 0 && h->xi[2] == 0)
             continue;

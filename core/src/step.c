@@ -24,6 +24,8 @@ const char *gr_pipe_name(int pipe)
 
 GrStatus gr_escape_error(GrSim *sim, long grain, GrError *err)
 {
+    GrError ignored = {0};
+    gr_domain_sync(sim, &ignored); /* (on several ranks: the grain's id) */
     return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
                         "stage %s, step %ld, t = %.9g s: grain %lld went through the base "
                         "plate outside the orifice",
@@ -39,6 +41,8 @@ GrStatus gr_overlap_check(GrSim *sim, GrError *err)
         return GR_OK;
     }
     long g = sim->max_overlap_grain;
+    GrError ignored = {0};
+    gr_domain_sync(sim, &ignored); /* (on several ranks: the grain's id) */
     return gr_error_set(err, GR_ERR_UNSTABLE, NULL,
                         "stage %s, step %ld, t = %.9g s: grain %lld overlaps by %.3g%% of "
                         "its diameter, beyond the limit of %.3g%% (numerics.max_overlap): "

@@ -520,12 +520,16 @@ GrStatus gr_drift(GrSim *sim, double *max_disp2, double *piston_disp, long *esca
 
 void gr_forces(GrSim *sim)
 {
-    /* on several ranks (for now) the plain pass on one thread per rank,
-     * its slabs' findings summed over the ranks */
+    /* on several ranks the rank's slab list (its ghost slab and its own) on
+     * its threads, the slabs' findings then summed over the ranks */
     const int multi = gr_domain_multi(&sim->dom);
-    GrSweep *w = multi ? NULL : prepared(sim);
+    GrSweep *w = prepared(sim);
     if (w) {
         run_team(sim, w, 1, RUN_FORCES, sim->want_virial);
+        if (multi) {
+            gr_domain_forces_done(sim, w->stat[0]);
+            return;
+        }
         gr_slab_stats_done(sim, w->stat[0]);
     } else { /* (no room for the lists: one thread, the even slabs first) */
         GrSlabStat st[GR_MAX_SLABS];

@@ -44,6 +44,7 @@ groups=(/observables /fields /particles)
 mpi 2 run scene.json -o p2.h5 --threads 1 --save-packing p2.state -q
 mpi 2 run scene.json -o p2b.h5 --threads 1 --save-packing p2b.state -q
 mpi 3 run scene.json -o p3.h5 --threads 1 --save-packing p3.state -q
+mpi 4 run scene.json -o p4.h5 --threads 1 -q
 mpi 2 run scene.json -o p2t2.h5 --threads 2 --no-pin -q
 # the saves really happened, and the runs ran their discharge
 for f in p1.state p2.state p3.state; do [ -s $f ] || { echo "FAIL: no $f"; exit 1; }; done
@@ -51,6 +52,7 @@ h5ls p1.h5/particles/grains/position >/dev/null || { echo "FAIL: no particles"; 
 same "P=2 as P=1" p1.h5 p2.h5 "${groups[@]}"
 same "P=2 twice" p2.h5 p2b.h5 "${groups[@]}"
 same "P=3 as P=1" p1.h5 p3.h5 "${groups[@]}"
+same "P=4 as P=1" p1.h5 p4.h5 "${groups[@]}"
 same "P=2 x 2 threads as P=1" p1.h5 p2t2.h5 "${groups[@]}"
 same "state P=2 as P=1" p1.state p2.state /
 same "state P=3 as P=1" p1.state p3.state /

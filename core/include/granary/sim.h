@@ -257,7 +257,10 @@ long gr_sim_sweep_overruns(const GrSim *sim);
  * r - 1 and rank r in face_z[r - 1] (up to 63 faces; NAN for a face in an
  * empty layer); wall seconds this rank spent in the per-step exchanges and
  * gathers (waiting for the others included) and in the whole-store gathers
- * (at rebuilds and before the state is read), and their bytes received.
+ * (before the state is read), and their bytes received; the grains it holds
+ * (its own and its two ghost slabs) of the scene's, the grains it received
+ * from other ranks at all rebuilds, and the wall seconds of the rebuilds'
+ * reductions, exchange and sort (migrate.c; the pair scan not included).
  * ranks = 1 on one process. */
 typedef struct GrRanksInfo {
     int ranks, rank, slabs, slab0, slab1;
@@ -265,6 +268,8 @@ typedef struct GrRanksInfo {
     double exchange_bytes;
     double step_comm_s, sync_s, sync_bytes;
     double face_z[63];
+    long held, grains, migrated;
+    double rebuild_s;
 } GrRanksInfo;
 GrRanksInfo gr_sim_ranks(const GrSim *sim);
 /* Vertical force of grains on a wall (N) in the last force pass. */

@@ -177,14 +177,24 @@ COMM_RE = re.compile(r"rank 0 communication\s+([0-9.]+) s in the steps' exchange
                      r"(\d+) whole-store gathers \(([0-9.]+) MB in\)")
 
 
+REBUILD_RE = re.compile(r"rank 0 rebuilds\s+holds (\d+) of (\d+) grains, received (\d+) from other "
+                        r"ranks in (\d+) rebuilds, ([0-9.]+) s")
+
+
 def mpi_report(text):
     """What `granary run` prints of the decomposition on several ranks (its
     `ranks` line: rank 0's slabs, the cuts made, one per rebuild, rank 0's
     ghosts and exchange bytes per step, the faces' heights), the lines kept
     verbatim."""
     lines = [ln.rstrip() for ln in text.splitlines()
-             if ln.startswith("ranks ") or ln.startswith("rank 0 communication")]
+             if ln.startswith("ranks ") or ln.startswith("rank 0 communication")
+             or ln.startswith("rank 0 rebuilds")]
     out = {"lines": lines}
+    m = REBUILD_RE.search(text)
+    if m:
+        out.update({"rank0_held": int(m.group(1)), "grains": int(m.group(2)),
+                    "migrated": int(m.group(3)), "rebuilds": int(m.group(4)),
+                    "rebuild_s": float(m.group(5))})
     m = COMM_RE.search(text)
     if m:
         out.update({"step_comm_s": float(m.group(1)), "sync_s": float(m.group(2)),
