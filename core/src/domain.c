@@ -23,6 +23,17 @@ void gr_hits_force(const GrNeigh *nb, long h0, long h1, int nwalls, double (*out
     }
 }
 
+long gr_domain_arrivals(const GrSim *sim)
+{
+    const GrDomain *d = &sim->dom;
+    long a = 0;
+    if (gr_domain_multi(d))
+        a = d->valid ? d->glist : 0;
+    else
+        a = sim->nb.rebuilds > 0 ? sim->nb.list_hi : 0;
+    return a < sim->s.n ? a : sim->s.n;
+}
+
 GrRanksInfo gr_sim_ranks(const GrSim *sim)
 {
     const GrDomain *d = &sim->dom;
@@ -126,9 +137,9 @@ double gr_domain_sum_slabs(GrSim *sim, const double *part)
     return u;
 }
 
-long gr_domain_in_silo(GrSim *sim)
+long gr_domain_count_grains(GrSim *sim, long *in_silo)
 {
-    return gr_grains_in_silo(sim);
+    return gr_count_grains(sim, in_silo);
 }
 
 void gr_domain_drift(GrSim *sim, GrDrift *tot)
@@ -576,21 +587,29 @@ double gr_domain_sum_slabs(GrSim *sim, const double *part)
     return u;
 }
 
-long gr_domain_in_silo(GrSim *sim)
+long gr_domain_count_grains(GrSim *sim, long *in_silo)
 {
     GrDomain *d = &sim->dom;
     if (!gr_domain_multi(d) || !d->valid || !d->stale)
-        return gr_grains_in_silo(sim);
+        return gr_count_grains(sim, in_silo);
     const GrStore *s = &sim->s;
     const double zb = sim->base_wall >= 0 ? sim->silo.base_z : -INFINITY;
-    long in = 0;
-    for (long i = d->g0; i < d->g1; i++)
-        in += !GR_GONE(s->pos[i]) && s->pos[i].z > zb;
+    long c[2] = {0, 0};
+    for (long i = d->g0; i < d->g1; i++) {
+        const int live = !GR_GONE(s->pos[i]);
+        c[0] += live;
+        c[1] += live && s->pos[i].z > zb;
+    }
     /* the grains that arrived since the rebuild: every rank has them */
-    for (long i = d->glist; d->rank == 0 && i < s->n; i++)
-        in += !GR_GONE(s->pos[i]) && s->pos[i].z > zb;
-    MPI_Allreduce(MPI_IN_PLACE, &in, 1, MPI_LONG, MPI_SUM, comm_of(d));
-    return in;
+    for (long i = d->glist; d->rank == 0 && i < s->n; i++) {
+        const int live = !GR_GONE(s->pos[i]);
+        c[0] += live;
+        c[1] += live && s->pos[i].z > zb;
+    }
+    MPI_Allreduce(MPI_IN_PLACE, c, 2, MPI_LONG, MPI_SUM, comm_of(d));
+    if (in_silo)
+        *in_silo = c[1];
+    return c[0];
 }
 
 /* The step's modelled work of this rank, for its speed. */

@@ -116,9 +116,12 @@ int gr_domain_own_slab(const GrSim *sim, int k);
 /* The sum in global slab order of per-slab values (part[k] for the local
  * slab k; other ranks' own slabs gathered), the same on every rank. */
 double gr_domain_sum_slabs(GrSim *sim, const double *part);
-/* The grains in the scene and above the base, counted over every rank's own
- * grains (no sync needed). */
-long gr_domain_in_silo(GrSim *sim);
+/* The first grain that arrived since the last rebuild (a fill batch's):
+ * every rank holds those alike; the store's end before any rebuild. */
+long gr_domain_arrivals(const GrSim *sim);
+/* The grains in the scene and (in_silo, may be NULL) above the base,
+ * counted over every rank's own grains (no sync needed). */
+long gr_domain_count_grains(GrSim *sim, long *in_silo);
 /* A live history of a saved state: a pair of grain ids, or a grain id and a
  * wall index. */
 typedef struct GrHistRec {

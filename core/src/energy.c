@@ -18,14 +18,13 @@
 
 #include "sim_internal.h"
 
-/* Kinetic energy of the grains and the piston; potential energy in gravity
- * (-m g . x; the piston's with the weight it has at time t). */
-static void motion_energy(const GrSim *sim, double *kin, double *pot)
+/* Kinetic and gravitational potential energy of grains [i0, i1). */
+static void grains_energy(const GrSim *sim, long i0, long i1, double *kin, double *pot)
 {
     const GrStore *s = &sim->s;
     const double *g = sim->gravity;
     double k = 0.0, p = 0.0;
-    for (long i = 0; i < s->n; i++) {
+    for (long i = i0; i < i1; i++) {
         const GrV4 x = s->pos[i];
         if (GR_GONE(x))
             continue;
@@ -38,6 +37,34 @@ static void motion_energy(const GrSim *sim, double *kin, double *pot)
         }
         p -= m * (g[0] * x.x + g[1] * x.y + g[2] * x.z);
     }
+    *kin = k;
+    *pot = p;
+}
+
+/* Kinetic energy of the grains and the piston; potential energy in gravity
+ * (-m g . x; the piston's with the weight it has at time t). Summed per slab
+ * in slab order, then the grains that arrived since the last rebuild: on
+ * several ranks each rank sums its own slabs (no gather of the store), every
+ * rank the arrivals, which every rank holds alike. */
+static void motion_energy(GrSim *sim, double *kin, double *pot)
+{
+    const GrNeigh *nb = &sim->nb;
+    double pk[GR_MAX_SLABS], pp[GR_MAX_SLABS];
+    const int ns = nb->rebuilds > 0 ? nb->nslab : 0;
+    for (int k = 0; k < ns; k++) {
+        pk[k] = pp[k] = 0.0;
+        if (gr_domain_own_slab(sim, k))
+            grains_energy(sim, nb->slab_start[k], nb->slab_start[k + 1], &pk[k], &pp[k]);
+    }
+    double k = 0.0, p = 0.0;
+    if (ns > 0) {
+        k = gr_domain_sum_slabs(sim, pk);
+        p = gr_domain_sum_slabs(sim, pp);
+    }
+    double ka, pa;
+    grains_energy(sim, gr_domain_arrivals(sim), sim->s.n, &ka, &pa);
+    k += ka;
+    p += pa;
     if (sim->piston.active) {
         k += gr_piston_kinetic_energy(sim);
         p -= gr_piston_potential_energy(sim, sim->run.time);
@@ -119,7 +146,7 @@ void gr_energy_reset(GrSim *sim)
      * its diameter */
     double g = sqrt(sim->gravity[0] * sim->gravity[0] + sim->gravity[1] * sim->gravity[1] +
                     sim->gravity[2] * sim->gravity[2]);
-    long n = gr_count_grains(sim, NULL);
+    long n = gr_domain_count_grains(sim, NULL);
     run->energy_floor = 1e-6 * (double)(n > 0 ? n : 1) * sim->silo.grain_mass * g *
                         (sim->silo.grain_diameter > 0 ? sim->silo.grain_diameter : sim->rmax);
     if (!(run->energy_floor > 0.0))
@@ -134,6 +161,8 @@ GrStatus gr_energy_check(GrSim *sim, GrError *err)
     double allowed = run->energy_bound - p; /* K_ref + U_ref + P_ref - P_now */
     if (isfinite(k) && k <= 2.0 * allowed + run->energy_floor)
         return GR_OK;
+    GrError ignored = {0};
+    gr_domain_sync(sim, &ignored); /* (on several ranks: the fastest grain's id) */
     const GrStore *s = &sim->s;
     long fast = -1;
     double v2max = -1.0;

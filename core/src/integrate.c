@@ -243,10 +243,10 @@ static int kick_range(GrSim *sim, long i0, long i1)
     return bad;
 }
 
-GrStatus gr_kick_flush(GrSim *sim, GrError *err)
+GrStatus gr_kick_flush_own(GrSim *sim, GrError *err)
 {
     if (!sim->kick_pending)
-        return gr_domain_sync(sim, err);
+        return GR_OK;
     const int nt = gr_owners(&sim->nb);
     int bad = 0;
 #pragma omp parallel num_threads(nt) if (nt > 1) reduction(| : bad)
@@ -257,15 +257,23 @@ GrStatus gr_kick_flush(GrSim *sim, GrError *err)
     }
     sim->kick_pending = 0;
     if (gr_domain_multi(&sim->dom)) {
-        /* whatever reads velocities reads the whole store: every rank's
-         * grains, and the same error everywhere */
+        /* the same error everywhere, naming a grain every rank knows */
         sim->dom.stale = 1;
-        GrStatus st = gr_domain_sync(sim, err);
         bad = gr_domain_status(sim, bad ? GR_ERR_UNSTABLE : GR_OK, NULL) != GR_OK;
-        if (st != GR_OK)
-            return st;
+        if (bad) {
+            GrError ignored = {0};
+            gr_domain_sync(sim, &ignored);
+        }
     }
     return bad ? nonfinite_error(sim, err) : GR_OK;
+}
+
+GrStatus gr_kick_flush(GrSim *sim, GrError *err)
+{
+    /* whatever reads velocities reads the whole store: on several ranks
+     * every rank's grains */
+    GrStatus st = gr_kick_flush_own(sim, err);
+    return st != GR_OK ? st : gr_domain_sync(sim, err);
 }
 
 /* The end of a step: the piston's second half kick now (its state is a few

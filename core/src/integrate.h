@@ -23,6 +23,9 @@ void gr_kick_drift(GrSim *sim, long i0, long i1, int pending, GrDrift *acc);
  * next sweep's margin, the grains that left recorded at the step's end. */
 GrStatus gr_drift_done(GrSim *sim, const GrDrift *parts, int n, GrDrift *tot, GrError *err);
 GrStatus gr_kick_flush(GrSim *sim, GrError *err);
+/* The pending kick of this rank's own grains only, without the gather (for
+ * readers that reduce over the ranks: the energy guard). */
+GrStatus gr_kick_flush_own(GrSim *sim, GrError *err);
 double gr_kinetic_energy(const GrSim *sim);
 long gr_count_grains(const GrSim *sim, long *in_silo);
 long gr_grains_in_silo(const GrSim *sim);

@@ -212,7 +212,7 @@ static GrStatus energy_guard(GrSim *sim, GrError *err)
     GrRun *run = &sim->run;
     if (run->step % ENERGY_PERIOD != 0)
         return GR_OK;
-    GrStatus fs = gr_kick_flush(sim, err);
+    GrStatus fs = gr_kick_flush_own(sim, err); /* (its sums reduce over the ranks) */
     if (fs != GR_OK)
         return fs;
     int ramping = sim->piston.active && gr_piston_weight_factor(sim, run->time) < 1.0;
@@ -312,7 +312,8 @@ static const char *stage_condition(GrSim *sim, int *timeout, GrError *err, GrSta
                 return "error";
             }
             /* counted over the ranks' own grains: no sync */
-            long in = gr_domain_in_silo(sim);
+            long in;
+            gr_domain_count_grains(sim, &in);
             run->in_silo = in;
             if (in <= st->grains_left)
                 return "condition";
