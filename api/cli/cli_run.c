@@ -421,6 +421,9 @@ static void print_summary(RunCtx *c, const char *path, double wall, const GrSim 
         printf("rank 0 rebuilds        holds %ld of %ld grains, received %ld from other ranks in "
                "%ld rebuilds, %.2f s in their reductions, exchanges and sorts\n",
                ri.held, ri.grains, ri.migrated, ri.cuts, ri.rebuild_s);
+        printf("ranks' means           %.0f ghosts and %.0f bytes exchanged per step on rank 0; "
+               "busy %.2f s on the busiest rank, %.2f s on the least busy\n",
+               ri.mean_ghosts, ri.mean_exchange_bytes, ri.busy_max_s, ri.busy_min_s);
     }
     printf("sweeps                 %ld", gr_sim_sweep_count(sim));
     long over = gr_sim_sweep_overruns(sim);

@@ -55,6 +55,17 @@ GrRanksInfo gr_sim_ranks(const GrSim *sim)
     r.grains = d->glist;
     r.migrated = d->migrated;
     r.rebuild_s = d->rebuild_s;
+    if (d->halo_steps > 0) {
+        r.mean_ghosts = d->ghosts_sum / (double)d->halo_steps;
+        r.mean_exchange_bytes = d->halo_bytes_sum / (double)d->halo_steps;
+    }
+    r.busy_min_s = INFINITY;
+    for (int q = 0; d->rank_busy && q < d->nranks; q++) {
+        r.busy_max_s = d->rank_busy[q] > r.busy_max_s ? d->rank_busy[q] : r.busy_max_s;
+        r.busy_min_s = d->rank_busy[q] < r.busy_min_s ? d->rank_busy[q] : r.busy_min_s;
+    }
+    if (!isfinite(r.busy_min_s))
+        r.busy_min_s = 0.0;
     const long per_layer = (long)nb->dims[0] * nb->dims[1];
     for (int q = 1; q < d->nranks && q <= 63; q++) {
         /* the cell layer whose first grain starts rank q's first slab */
@@ -205,7 +216,8 @@ GrStatus gr_domain_init(GrDomain *d, const GrRunOptions *opt, GrError *err)
     d->counts = malloc((size_t)d->nranks * sizeof *d->counts);
     d->displs = malloc((size_t)d->nranks * sizeof *d->displs);
     d->tmp = malloc((size_t)d->nranks * 5 * sizeof *d->tmp);
-    if (!d->cut || !d->speed || !d->counts || !d->displs || !d->tmp) {
+    d->rank_busy = calloc((size_t)d->nranks, sizeof *d->rank_busy);
+    if (!d->cut || !d->speed || !d->counts || !d->displs || !d->tmp || !d->rank_busy) {
         gr_domain_free(d);
         return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the domain's tables");
     }
@@ -236,6 +248,7 @@ void gr_domain_free(GrDomain *d)
     free(d->cand);
     free(d->cursor);
     free(d->hist);
+    free(d->rank_busy);
     free(d->slab_cost);
     free(d->cut);
     free(d->speed);
@@ -415,6 +428,8 @@ static void update_speeds(GrDomain *d)
         measured &= all[2 * r] > 0.0 && all[2 * r + 1] > 0.0;
     if (!measured)
         return;
+    for (int r = 0; r < d->nranks; r++)
+        d->rank_busy[r] += all[2 * r];
     for (int r = 0; r < d->nranks; r++)
         sp_mean += all[2 * r + 1] / all[2 * r] / d->nranks;
     for (int r = 0; r < d->nranks; r++) {
@@ -659,6 +674,9 @@ static int post_halo(GrSim *sim, MPI_Request *req)
         d->ghosts += G[b + 1] - G[b];
         d->halo_bytes += (double)narr * unit * (double)(G[b + 1] - G[b - 1]);
     }
+    d->ghosts_sum += (double)d->ghosts;
+    d->halo_bytes_sum += d->halo_bytes;
+    d->halo_steps++;
     return nreq;
 }
 

@@ -72,6 +72,11 @@ typedef struct GrDomain {
      * by the ghost exchange, and rebuilds' cuts */
     long ghosts;
     double halo_bytes;
+    /* their sums over the steps (for the means), and every rank's busy
+     * seconds summed over the measured windows (update_speeds) */
+    double ghosts_sum, halo_bytes_sum;
+    long halo_steps;
+    double *rank_busy;
     long cuts, syncs;
     double step_comm_s, sync_s, sync_bytes;
 } GrDomain;

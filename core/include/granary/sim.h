@@ -260,8 +260,10 @@ long gr_sim_sweep_overruns(const GrSim *sim);
  * (before the state is read), and their bytes received; the grains it holds
  * (its own and its two ghost slabs) of the scene's, the grains it received
  * from other ranks at all rebuilds, and the wall seconds of the rebuilds'
- * reductions, exchange and sort (migrate.c; the pair scan not included).
- * ranks = 1 on one process. */
+ * reductions, exchange and sort (migrate.c; the pair scan not included);
+ * the ghosts and exchange bytes per step averaged over the run; the largest
+ * and smallest rank's busy seconds (kicks, drift and force pass, waiting
+ * excluded) over the windows the cuts measured. ranks = 1 on one process. */
 typedef struct GrRanksInfo {
     int ranks, rank, slabs, slab0, slab1;
     long ghosts, cuts, syncs;
@@ -270,6 +272,8 @@ typedef struct GrRanksInfo {
     double face_z[63];
     long held, grains, migrated;
     double rebuild_s;
+    double mean_ghosts, mean_exchange_bytes;
+    double busy_max_s, busy_min_s;
 } GrRanksInfo;
 GrRanksInfo gr_sim_ranks(const GrSim *sim);
 /* Vertical force of grains on a wall (N) in the last force pass. */

@@ -177,6 +177,8 @@ COMM_RE = re.compile(r"rank 0 communication\s+([0-9.]+) s in the steps' exchange
                      r"(\d+) whole-store gathers \(([0-9.]+) MB in\)")
 
 
+MEANS_RE = re.compile(r"ranks' means\s+([0-9.]+) ghosts and ([0-9.]+) bytes exchanged per step on "
+                      r"rank 0; busy ([0-9.]+) s on the busiest rank, ([0-9.]+) s")
 REBUILD_RE = re.compile(r"rank 0 rebuilds\s+holds (\d+) of (\d+) grains, received (\d+) from other "
                         r"ranks in (\d+) rebuilds, ([0-9.]+) s")
 
@@ -188,8 +190,12 @@ def mpi_report(text):
     verbatim."""
     lines = [ln.rstrip() for ln in text.splitlines()
              if ln.startswith("ranks ") or ln.startswith("rank 0 communication")
-             or ln.startswith("rank 0 rebuilds")]
+             or ln.startswith("rank 0 rebuilds") or ln.startswith("ranks' means")]
     out = {"lines": lines}
+    m = MEANS_RE.search(text)
+    if m:
+        out.update({"mean_ghosts": float(m.group(1)), "mean_exchange_bytes": float(m.group(2)),
+                    "busy_max_s": float(m.group(3)), "busy_min_s": float(m.group(4))})
     m = REBUILD_RE.search(text)
     if m:
         out.update({"rank0_held": int(m.group(1)), "grains": int(m.group(2)),
