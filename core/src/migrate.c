@@ -243,8 +243,10 @@ static GrStatus cut_everything(GrSim *sim, GrError *err)
 }
 
 /* Walks what this rank sends (grains it owns, the pair histories whose
- * first grain it owns, its own grains' wall histories), counting into cnt
- * (3 per rank) when out is NULL, else writing at the cursors cnt. */
+ * first grain it owns, its own grains' wall histories) to the other ranks
+ * that hold them next, counting into cnt (3 per rank) when out is NULL, else
+ * writing at the cursors cnt. What stays on this rank is not sent: it is
+ * read in place (place_grains, keep_carries). */
 static void route(GrSim *sim, long o0, long o1, long *cnt, void **out)
 {
     GrDomain *d = &sim->dom;
@@ -257,7 +259,7 @@ static void route(GrSim *sim, long o0, long o1, long *cnt, void **out)
             continue;
         const int L = (int)(cellof[i] / pl);
         for (int q = d->layer_qlo[L]; q <= d->layer_qhi[L]; q++) {
-            if (!holds(d, q, L))
+            if (q == d->rank || !holds(d, q, L))
                 continue;
             long at = cnt[3 * q + BUF_GRAINS]++;
             if (out)
@@ -272,7 +274,7 @@ static void route(GrSim *sim, long o0, long o1, long *cnt, void **out)
         const int q0 = d->layer_qlo[La] > d->layer_qlo[Lb] ? d->layer_qlo[La] : d->layer_qlo[Lb];
         const int q1 = d->layer_qhi[La] < d->layer_qhi[Lb] ? d->layer_qhi[La] : d->layer_qhi[Lb];
         for (int q = q0; q <= q1; q++) {
-            if (!holds(d, q, La) || !holds(d, q, Lb))
+            if (q == d->rank || !holds(d, q, La) || !holds(d, q, Lb))
                 continue;
             long at = cnt[3 * q + BUF_PAIRS]++;
             if (out) {
@@ -289,7 +291,7 @@ static void route(GrSim *sim, long o0, long o1, long *cnt, void **out)
             continue;
         const int L = (int)(cellof[g] / pl);
         for (int q = d->layer_qlo[L]; q <= d->layer_qhi[L]; q++) {
-            if (!holds(d, q, L))
+            if (q == d->rank || !holds(d, q, L))
                 continue;
             long at = cnt[3 * q + BUF_WALLS]++;
             if (out)
@@ -300,7 +302,8 @@ static void route(GrSim *sim, long o0, long o1, long *cnt, void **out)
 
 /* The exchange: every rank's grains and histories to the ranks that hold
  * them next. Received in rank order: the grains' keys ascend. */
-static GrStatus exchange(GrSim *sim, long o0, long o1, long rcount[3], GrError *err)
+static GrStatus exchange(GrSim *sim, long o0, long o1, long rcount[3], long rcount_below[1],
+                         GrError *err)
 {
     GrDomain *d = &sim->dom;
     const int P = d->nranks;
@@ -312,6 +315,7 @@ static GrStatus exchange(GrSim *sim, long o0, long o1, long rcount[3], GrError *
         free(cnt), free(rc), free(sc), free(out);
         return nomem(err, "exchange's tables");
     }
+    rcount_below[0] = 0;
     route(sim, o0, o1, cnt, NULL);
     MPI_Alltoall(cnt, 3, MPI_LONG, rc, 3, MPI_LONG, comm_of(d));
     GrStatus st = GR_OK;
@@ -359,8 +363,11 @@ static GrStatus exchange(GrSim *sim, long o0, long o1, long rcount[3], GrError *
             rcnt[q] = (int)rc[3 * q + k];
             rdisp[q] = (int)rd;
             rd += rc[3 * q + k];
-            if (k == BUF_GRAINS && q != d->rank)
+            if (k == BUF_GRAINS) {
                 d->migrated += rc[3 * q + k];
+                if (q < d->rank)
+                    rcount_below[0] += rc[3 * q + k];
+            }
         }
         MPI_Alltoallv(d->sbuf[k], scount, sdisp, t, d->rbuf[k], rcnt, rdisp, t, comm_of(d));
         MPI_Type_free(&t);
@@ -369,36 +376,58 @@ static GrStatus exchange(GrSim *sim, long o0, long o1, long rcount[3], GrError *
     return GR_OK;
 }
 
+/* The source of new slot k: a store index (>= 0) or received grain r
+ * (-1 - r); its field f. */
+#define FROM(f, k) (order[k] >= 0 ? s->f[order[k]] : recv[-1 - order[k]].f)
+
 /* The grains this rank holds next, sorted by cell (stably in key order) into
- * their global places; the old global order's inverse for the carries. */
-static GrStatus place_grains(GrSim *sim, long e0, long nrecv, GrError *err)
+ * their global places; the old global order's inverse for the carries. The
+ * candidates in key order: those received from the ranks below, this rank's
+ * own that stay, those received from above, then the grains every rank
+ * holds that fall in its layers (keys above every old grain's). Like the
+ * serial sort: each slot's source in order, then each record array gathered
+ * through a buffer and copied into place. */
+static GrStatus place_grains(GrSim *sim, long o0, long o1, long e0, long nrecv, long nbelow,
+                             GrError *err)
 {
     GrDomain *d = &sim->dom;
     GrStore *s = &sim->s;
     GrNeigh *nb = &sim->nb;
     const int nl = nb->dims[2];
     const long pl = (long)nb->dims[0] * nb->dims[1];
+    const GrMigrant *recv = d->rbuf[BUF_GRAINS];
     int L0, L1;
     held_layers(d, d->rank, &L0, &L1);
-    /* the candidates: what arrived, then the grains every rank holds that
-     * fall in this rank's layers (keys above every old grain's) */
-    long extra = 0;
-    for (long i = e0; i < s->n; i++) {
-        const int32_t c = nb->cellof[i];
-        extra += c >= 0 && c / pl >= L0 && c / pl < L1;
-    }
-    const long m = nrecv + extra;
-    if (!grow(&d->cand, &d->cand_cap, m + 1, sizeof(GrMigrant)))
-        return nomem(err, "grains");
-    GrMigrant *cand = d->cand;
-    if (nrecv)
-        memcpy(cand, d->rbuf[BUF_GRAINS], (size_t)nrecv * sizeof *cand);
-    long at = nrecv;
-    for (long i = e0; i < s->n; i++) {
-        const int32_t c = nb->cellof[i];
-        if (c >= 0 && c / pl >= L0 && c / pl < L1)
-            pack_grain(s, i, c, &cand[at++]);
-    }
+    const long c0 = (long)L0 * pl, nc = (long)(L1 - L0) * pl;
+    if (!grow((void **)&d->cursor, &d->cursor_cap, nc + 1, sizeof *d->cursor))
+        return nomem(err, "sort");
+    int32_t *cur = d->cursor;
+    memset(cur, 0, (size_t)(nc + 1) * sizeof *cur);
+    /* the cell of each candidate, walked in key order by visit() */
+#define MINE(i) (nb->cellof[i] >= c0 && nb->cellof[i] < c0 + nc)
+#define VISIT(BODY_STORE, BODY_RECV)                                                               \
+    do {                                                                                           \
+        for (long r = 0; r < nbelow; r++) {                                                        \
+            const long cell = recv[r].cell, code = -1 - r;                                         \
+            BODY_RECV;                                                                             \
+        }                                                                                          \
+        for (long i = o0; i < o1; i++)                                                             \
+            if (MINE(i)) {                                                                         \
+                const long cell = nb->cellof[i], code = i;                                         \
+                BODY_STORE;                                                                        \
+            }                                                                                      \
+        for (long r = nbelow; r < nrecv; r++) {                                                    \
+            const long cell = recv[r].cell, code = -1 - r;                                         \
+            BODY_RECV;                                                                             \
+        }                                                                                          \
+        for (long i = e0; i < s->n; i++)                                                           \
+            if (MINE(i)) {                                                                         \
+                const long cell = nb->cellof[i], code = i;                                         \
+                BODY_STORE;                                                                        \
+            }                                                                                      \
+    } while (0)
+    long m = 0;
+    VISIT((cur[cell - c0 + 1]++, m++, (void)code), (cur[cell - c0 + 1]++, m++, (void)code));
     /* a check of the whole construction: this rank has every grain of its
      * layers, as the reduced counts say */
     const long want = d->layer_start[L1] - d->layer_start[L0];
@@ -409,19 +438,11 @@ static GrStatus place_grains(GrSim *sim, long e0, long nrecv, GrError *err)
                             "internal error: the rebuild's exchange left rank %d with %ld grains "
                             "of its cell layers instead of %ld",
                             d->rank, m, want);
-    /* counting sort over the cells of layers [L0, L1) */
-    const long c0 = (long)L0 * pl, nc = (long)(L1 - L0) * pl;
-    if (!grow((void **)&d->cursor, &d->cursor_cap, nc + 1, sizeof *d->cursor))
-        return nomem(err, "sort");
-    int32_t *cur = d->cursor;
-    memset(cur, 0, (size_t)(nc + 1) * sizeof *cur);
-    for (long k = 0; k < m; k++)
-        cur[cand[k].cell - c0 + 1]++;
-    cur[0] = L0 < nl ? d->layer_start[L0] : 0;
     for (long c = 0; c < nc; c++)
         cur[c + 1] += cur[c];
     /* the cells' first grains: the held layers' from the sort, every other
      * layer's cells empty at its first grain (no pair scan reaches them) */
+    const long h0 = L0 < nl ? d->layer_start[L0] : 0;
     int32_t *cs = nb->cell_start;
     for (int L = 0; L < nl; L++) {
         if (L >= L0 && L < L1)
@@ -429,30 +450,92 @@ static GrStatus place_grains(GrSim *sim, long e0, long nrecv, GrError *err)
         for (long c = (long)L * pl; c < (long)(L + 1) * pl; c++)
             cs[c] = d->layer_start[L];
     }
-    memcpy(cs + c0, cur, (size_t)nc * sizeof *cs);
+    for (long c = 0; c < nc; c++)
+        cs[c0 + c] = (int32_t)(h0 + cur[c]);
     cs[nb->ncells] = d->layer_start[nl];
+    /* each new slot's source, and the old order's inverse */
     const long nold = s->n;
     for (long i = 0; i < nold; i++)
         nb->inverse[i] = -1;
-    for (long k = 0; k < m; k++) {
-        const GrMigrant *g = &cand[k];
-        const long i = cur[g->cell - c0]++;
-        s->pos[i] = g->pos;
-        s->vel[i] = g->vel;
-        s->frc[i] = g->frc;
-        if (s->omg) {
-            s->omg[i] = g->omg;
-            s->trq[i] = g->trq;
+    int32_t *order = nb->order;
+    VISIT(
+        {
+            const long k = cur[cell - c0]++;
+            order[k] = (int32_t)code;
+            nb->inverse[code] = (int32_t)(h0 + k);
+        },
+        {
+            const long k = cur[cell - c0]++;
+            order[k] = (int32_t)code;
+            nb->inverse[recv[-1 - code].key] = (int32_t)(h0 + k);
+        });
+#undef VISIT
+#undef MINE
+    /* every record array through one buffer: all its sources are read
+     * before any slot is written */
+    if (!grow(&d->cand, &d->cand_cap, m + 1, sizeof(GrV4)))
+        return nomem(err, "sort's buffer");
+    GrV4 *tmp = d->cand;
+    GrV4 *arr[5] = {s->pos, s->vel, s->frc, s->omg, s->trq};
+    for (int a = 0; a < 5; a++) {
+        if (!arr[a])
+            continue;
+        for (long k = 0; k < m; k++) {
+            const GrMigrant *g = order[k] < 0 ? &recv[-1 - order[k]] : NULL;
+            const GrV4 *src[5] = {g ? &g->pos : NULL, g ? &g->vel : NULL, g ? &g->frc : NULL,
+                                  g ? &g->omg : NULL, g ? &g->trq : NULL};
+            tmp[k] = g ? *src[a] : arr[a][order[k]];
         }
-        s->id[i] = g->id;
-        s->mat[i] = g->mat;
-        s->ref[3 * i] = (float)g->pos.x;
-        s->ref[3 * i + 1] = (float)g->pos.y;
-        s->ref[3 * i + 2] = (float)g->pos.z;
-        nb->inverse[g->key] = (int32_t)i;
+        memcpy(arr[a] + h0, tmp, (size_t)m * sizeof *tmp);
+    }
+    int64_t *ids = (int64_t *)(void *)tmp;
+    for (long k = 0; k < m; k++)
+        ids[k] = FROM(id, k);
+    memcpy(s->id + h0, ids, (size_t)m * sizeof *ids);
+    int32_t *mats = (int32_t *)(void *)tmp;
+    for (long k = 0; k < m; k++)
+        mats[k] = FROM(mat, k);
+    memcpy(s->mat + h0, mats, (size_t)m * sizeof *mats);
+    for (long k = 0; k < m; k++) {
+        const GrV4 p = s->pos[h0 + k];
+        s->ref[3 * (h0 + k)] = (float)p.x;
+        s->ref[3 * (h0 + k) + 1] = (float)p.y;
+        s->ref[3 * (h0 + k) + 2] = (float)p.z;
     }
     s->n = d->layer_start[nl];
     return GR_OK;
+}
+#undef FROM
+
+/* The carries this rank keeps of its own (the pairs whose first grain it
+ * owns and whose grains it holds next, its own grains' wall histories when
+ * it holds them next), compacted in place at the front. */
+static void keep_carries(GrSim *sim, long o0, long o1)
+{
+    GrDomain *d = &sim->dom;
+    GrNeigh *nb = &sim->nb;
+    const long pl = (long)nb->dims[0] * nb->dims[1];
+    const int32_t *cellof = nb->cellof;
+    long c = 0;
+    for (long k = 0; k < nb->ncarry; k++) {
+        const int32_t a = nb->pi[k], b = nb->j[k];
+        if (a < o0 || a >= o1 || cellof[a] < 0 || cellof[b] < 0 ||
+            !holds(d, d->rank, (int)(cellof[a] / pl)) || !holds(d, d->rank, (int)(cellof[b] / pl)))
+            continue;
+        nb->pi[c] = a;
+        nb->j[c] = b;
+        memmove(&nb->xi[3 * c], &nb->xi[3 * k], 3 * sizeof *nb->xi);
+        c++;
+    }
+    nb->ncarry = c;
+    c = 0;
+    for (long k = 0; k < nb->nwcarry; k++) {
+        const int32_t g = nb->wcarry[k].grain;
+        if (g < o0 || g >= o1 || cellof[g] < 0 || !holds(d, d->rank, (int)(cellof[g] / pl)))
+            continue;
+        nb->wcarry[c++] = nb->wcarry[k];
+    }
+    nb->nwcarry = c;
 }
 
 /* The histories received become the new list's carries, keyed by the old
@@ -462,25 +545,24 @@ static GrStatus take_carries(GrSim *sim, const long rcount[3], GrError *err)
     GrNeigh *nb = &sim->nb;
     GrDomain *d = &sim->dom;
     const long np = rcount[BUF_PAIRS], nw = rcount[BUF_WALLS];
-    nb->ncarry = 0;
+    const long c0 = nb->ncarry, w0 = nb->nwcarry; /* kept by keep_carries */
     if (np > 0) {
-        GrStatus st = gr_neigh_reserve_carries(sim, np, err);
+        GrStatus st = gr_neigh_reserve_carries(sim, c0 + np, err);
         if (st != GR_OK)
             return st;
         const GrPairCarry *pc = d->rbuf[BUF_PAIRS];
         for (long c = 0; c < np; c++) {
-            nb->pi[c] = pc[c].a;
-            nb->j[c] = pc[c].b;
-            memcpy(&nb->xi[3 * c], pc[c].xi, sizeof pc[c].xi);
+            nb->pi[c0 + c] = pc[c].a;
+            nb->j[c0 + c] = pc[c].b;
+            memcpy(&nb->xi[3 * (c0 + c)], pc[c].xi, sizeof pc[c].xi);
         }
-        nb->ncarry = np;
+        nb->ncarry = c0 + np;
     }
-    nb->nwcarry = 0;
     if (nw > 0) {
-        if (!grow((void **)&nb->wcarry, &nb->wcarry_cap, nw, sizeof *nb->wcarry))
+        if (!grow((void **)&nb->wcarry, &nb->wcarry_cap, w0 + nw, sizeof *nb->wcarry))
             return nomem(err, "wall histories");
-        memcpy(nb->wcarry, d->rbuf[BUF_WALLS], (size_t)nw * sizeof *nb->wcarry);
-        nb->nwcarry = nw;
+        memcpy(nb->wcarry + w0, d->rbuf[BUF_WALLS], (size_t)nw * sizeof *nb->wcarry);
+        nb->nwcarry = w0 + nw;
     }
     return GR_OK;
 }
@@ -506,14 +588,16 @@ GrStatus gr_domain_migrate(GrSim *sim, GrError *err)
     if (whole) {
         /* no grain travels; a restored state's carries are already keyed
          * by the old (the saved) order on every rank */
-        st = place_grains(sim, e0, 0, err);
+        st = place_grains(sim, 0, 0, e0, 0, 0, err);
     } else {
-        long rcount[3];
-        st = exchange(sim, o0, o1, rcount, err);
+        long rcount[3], below;
+        st = exchange(sim, o0, o1, rcount, &below, err);
         if (st == GR_OK)
-            st = place_grains(sim, e0, rcount[BUF_GRAINS], err);
-        if (st == GR_OK)
+            st = place_grains(sim, o0, o1, e0, rcount[BUF_GRAINS], below, err);
+        if (st == GR_OK) {
+            keep_carries(sim, o0, o1);
             st = take_carries(sim, rcount, err);
+        }
     }
     if (st != GR_OK)
         return st;

@@ -2,32 +2,42 @@
 measurements (scaling.py), and what it predicts for the paper's scene on 16,
 64 and 256 cores. A prediction, not a measurement: this machine has 2 cores.
 
-The model follows the decomposition as the engine builds it (core/src/domain.c):
-every rank holds the whole store, rebuilds the neighbour structure of the
-whole column itself (the same list on every rank: that is what makes the bits
-independent of P), then works only on its own range of slabs. Per step:
+The model follows the decomposition as the engine builds it (core/src/domain.c,
+migrate.c): ranks own whole z slabs and hold one ghost slab on either side; a
+rebuild reduces the grid and the cell layers' counts over the ranks, then each
+rank sends the grains of its new layers' ranges to the ranks that hold them and
+lists the pairs of its own grains and its ghost slab below. What the readers
+need (series, fields, snapshots) is gathered into every store before they read
+it. Per step:
 
   t(P, N) = c_par N / P * I(P)                  force pass and kicks of own slabs
-          + c_nb N / k                          rebuild of the whole store, every k steps
+          + c_nb (N / P * I(P) + 2 N / n_s) / k rebuild of the grains a rank holds,
+                                                every k steps
           + t_halo(P, N)                        ghost slabs' position, velocity, spin
           + 2 ceil(log2 P) alpha                the per-step reductions (drift, slab sums)
-          + [alpha ceil(log2 P) + (P-1)/P N B_sync / beta_ag(P)] / k
-                                                the gather of every rank's grains and
-                                                histories into every store at a rebuild
+          + [3 ceil(log2 P) alpha + 2 (alpha + m B_mig / beta)] / k
+                                                a rebuild's reductions (box, layers, cut)
+                                                and the grains it sends over each face
+          + g [alpha ceil(log2 P) + (P-1)/P N B_sync / beta_ag(P)]
+                                                the readers' gathers, g per step
 
 with I(P) the largest rank's share of the slabs' work over the mean (whole
 slabs cannot be split), t_halo = 2 faces x (alpha + 96 B x ghosts / beta), the
-ghosts of a face one slab on each side (N / n_slabs grains each), and B_sync
-the bytes per grain of the gather (positions, velocities, forces, spins,
-torques: 5 x 32 B, plus 25 B per listed pair of histories and live flags).
+ghosts of a face one slab on each side (N / n_s grains each), m the grains a
+rebuild sends over a face (its ghost slabs and the grains that crossed it,
+measured on 2 ranks, in slabs' worth), B_mig = 184 B per grain record, and
+B_sync the bytes per grain of a reader's gather (positions, velocities,
+forces, spins, torques: 5 x 32 B, ids and materials 12 B).
 
 Fitted on this machine: c_par and c_nb from the 1-rank single-step run's parts
-(`time per part`), k from the rebuild count (the engine's when it reports it,
-else LIGGGHTS' neighbour-list builds over the same steps with the same skin).
-The MPI calls themselves are timed alone on this machine with the scene's byte
-counts (tests/bench/probe_mpi.c), and the model with them is set against the
-2-rank run's measured time per step. The network of the predicted cluster is
-an assumption, stated beside the numbers."""
+(`time per part`), k from the rebuild count (the engine's), m and g from the
+engine's counts on 2 ranks. The MPI calls themselves are timed alone on this
+machine with the scene's byte counts (tests/bench/probe_mpi.c), and the model
+with them is set against the 2-rank run's measured time per step. The network
+of the predicted cluster is an assumption, stated beside the numbers. The
+right-hand columns of the prediction drop the readers' gathers (g = 0): the
+outputs reduced over the ranks or gathered on rank 0 only, as LAMMPS' dumps
+are."""
 import math
 
 import numpy as np
@@ -38,8 +48,9 @@ PAPER = {"grains": 300000, "rs": 0.015, "orifice": 0.015, "d": 0.001, "rho": 250
          "rho_b": 1500.0, "dt": 5e-6}
 G = 9.81
 HALO_BYTES_PER_GHOST = 96.0   # GrV4 position, velocity, spin (32 B each), domain.c
-SYNC_BYTES_PER_GRAIN = 160.0  # pos, vel, frc, omg, trq: 5 x 32 B
-SYNC_BYTES_PER_PAIR = 25.0    # 3 doubles of history + 1 live byte per listed pair
+SYNC_BYTES_PER_GRAIN = 172.0  # pos, vel, frc, omg, trq: 5 x 32 B; id 8 B, material 4 B
+MIGRANT_BYTES = 184.0         # one grain's record on its way (migrate.c GrMigrant)
+MIGRANT_SLABS = 2.0           # slabs' worth of grains a rebuild sends over a face (assumed)
 PAIRS_PER_GRAIN = 5.0         # half list with a 0.15 d skin in a dense packing (assumed)
 
 # the cluster the prediction assumes: 64-core nodes, InfiniBand-class network
@@ -95,44 +106,43 @@ def paper_work(q_over_qb=0.94, c=0.58, k=1.5):
 
 def step_time(P, n, par, net, local=False):
     """The model's seconds per step and its parts, for P ranks and n grains.
-    local: the design LAMMPS and LIGGGHTS use instead, each rank rebuilding
-    the list of its own grains and ghosts only and moving only the grains that
-    cross a face at a rebuild (about a ghost slab's worth), not the whole store."""
+    local: the readers' gathers dropped (outputs reduced over the ranks, or
+    gathered on rank 0 only)."""
     rs, d = par["rs"], PAPER["d"]
     ns = n_slabs(n, layers_of(n, rs, d))
     busy = min(P, ns)  # ranks holding a slab
     comp = par["c_par"] * n / busy * imbalance(busy, ns)
     rebuild = par["c_nb"] * n / par["k"]
-    if local and P > 1:
+    if P > 1:
         rebuild = par["c_nb"] * (n / busy * imbalance(busy, ns) + 2.0 * n / ns) / par["k"]
     if P <= 1:
         return {"compute": comp, "rebuild": rebuild, "halo": 0.0, "reductions": 0.0,
                 "sync": 0.0, "total": comp + rebuild, "slabs": ns, "busy_ranks": 1}
     lg = math.ceil(math.log2(P))
-    if True:
-        cpn = net["cores_per_node"]
-        remote = max(0.0, 1.0 - cpn / P)
-        alpha = net["alpha_node"] if P <= cpn else net["alpha_net"]
-        # z slabs: a node holds a contiguous range, so one face per node boundary
-        # crosses the network, with the node's link to itself
-        beta_p2p = net["beta_node"] if P <= cpn else min(net["beta_node"], net["beta_net"])
-        on_node = min(P, cpn)
-        # each rank copies its received bytes; on one node they share its memory,
-        # from other nodes they share its link
-        beta_ag = 1.0 / ((1.0 - remote) * on_node / net["beta_mem"] +
-                         remote * on_node / net["beta_net"])
+    cpn = net["cores_per_node"]
+    remote = max(0.0, 1.0 - cpn / P)
+    alpha = net["alpha_node"] if P <= cpn else net["alpha_net"]
+    # z slabs: a node holds a contiguous range, so one face per node boundary
+    # crosses the network, with the node's link to itself
+    beta_p2p = net["beta_node"] if P <= cpn else min(net["beta_node"], net["beta_net"])
+    on_node = min(P, cpn)
+    # each rank copies its received bytes; on one node they share its memory,
+    # from other nodes they share its link
+    beta_ag = 1.0 / ((1.0 - remote) * on_node / net["beta_mem"] +
+                     remote * on_node / net["beta_net"])
     ghosts = 2.0 * n / ns  # one slab in, one out, per face
     halo = 2.0 * (alpha + HALO_BYTES_PER_GHOST * ghosts / beta_p2p)
     red = 2.0 * lg * alpha
+    mig = par.get("migrant_slabs", MIGRANT_SLABS) * n / ns * MIGRANT_BYTES
+    migrate = (3.0 * lg * alpha + 2.0 * (alpha + mig / beta_p2p)) / par["k"]
     bsync = par["sync_bytes_per_grain"] * n * (P - 1) / P
-    sync = (alpha * lg + bsync / beta_ag) * (1.0 / par["k"] + par.get("other_gathers_per_step", 0.0))
-    if local:  # a ghost slab's worth of grains and histories over each face
-        bsync = 2.0 * par["sync_bytes_per_grain"] * n / ns
-        sync = (2.0 * alpha + bsync / beta_p2p) / par["k"]
+    gathers = 0.0 if local else par.get("other_gathers_per_step", 0.0)
+    sync = migrate + (alpha * lg + bsync / beta_ag) * gathers
     tot = comp + rebuild + halo + red + sync
     return {"compute": comp, "rebuild": rebuild, "halo": halo, "reductions": red, "sync": sync,
-            "total": tot, "slabs": ns, "busy_ranks": busy, "ghosts_per_face": ghosts,
-            "sync_bytes_per_rebuild": bsync}
+            "migrate": migrate, "total": tot, "slabs": ns, "busy_ranks": busy,
+            "ghosts_per_face": ghosts, "migrant_bytes_per_rebuild": mig,
+            "gather_bytes": bsync}
 
 
 def discharge_time(P, par, net, bins=60, local=False):
@@ -201,19 +211,24 @@ def fit(S, K=None):
                           "orifice, sqrt(2 g (D + d)) = %.2f m/s (the timing run from rest: one "
                           "per %.0f steps, %s)" % (v, steps / rebuilds, src))
     rs = (scaling.CASES.get(case) or {}).get("rs", PAPER["rs"])
-    bsync = SYNC_BYTES_PER_GRAIN + SYNC_BYTES_PER_PAIR * PAIRS_PER_GRAIN
-    bsrc = "%.0f listed pairs per grain assumed" % PAIRS_PER_GRAIN
+    bsync = SYNC_BYTES_PER_GRAIN
+    bsrc = "the records a reader's gather moves"
     other_gathers = 0.0
     if mpi.get("syncs") and mpi.get("sync_mb"):
         bsync = mpi["sync_mb"] * 1e6 / mpi["syncs"] / (0.5 * n)
         bsrc = "the engine's bytes received per whole-store gather on 2 ranks%s" % (
             ", in the check run below" if mpi.get("from_check") else "")
-        # gathers beyond the rebuilds' (before the state is read: series, fields)
-        other_gathers = max(0.0, (mpi["syncs"] - (mpi.get("cuts") or 0)) / steps)
+        # the gathers before the state is read (series, fields, snapshots)
+        other_gathers = mpi["syncs"] / steps
+    mslabs, msrc = MIGRANT_SLABS, "assumed"
+    if mpi.get("migrated") and mpi.get("rebuilds") and mpi.get("slabs"):
+        mslabs = mpi["migrated"] / mpi["rebuilds"] / (n / mpi["slabs"])
+        msrc = "rank 0's grains received per rebuild on 2 ranks, over a slab's grains"
     par = {"case": case, "grains": n, "steps": steps, "c_par": c_par, "c_nb": c_nb,
            "sync_source": bsrc,
            "k": k, "k_source": src, "rs": rs,
            "sync_bytes_per_grain": bsync, "other_gathers_per_step": other_gathers,
+           "migrant_slabs": mslabs, "migrant_source": msrc,
            "wall_per_step_1": wall / steps if wall else None}
     # this machine: the decomposition's MPI calls timed alone on 2 ranks with
     # this case's byte counts (probe_mpi, the median over the turns), and the
@@ -234,7 +249,15 @@ def fit(S, K=None):
         model = c_par * n / 2 * imbalance(2, ns) + c_nb_step * n + other1
         h = par.get("here")
         if h:
-            model += h["halo_s"] + 2 * h["reduce_s"] + h["gather_s"] * rebuilds / steps
+            # the ghost exchange and two reductions per step; per rebuild its
+            # three reductions and its exchange (its bytes at the ghost
+            # exchange's measured rate); the readers' gathers
+            mig_bytes = par["migrant_slabs"] * n / ns * MIGRANT_BYTES
+            mig_s = h["halo_s"] * mig_bytes / h["halo_bytes"] if h["halo_bytes"] else 0.0
+            model += (h["halo_s"] + 2 * h["reduce_s"] + (3 * h["reduce_s"] + mig_s) *
+                      rebuilds / steps + h["gather_s"] * other_gathers)
+        if mpi.get("rebuild_s") is not None:
+            par["rebuild_exchange_s"] = mpi["rebuild_s"] / rebuilds
         par["t1_measured"] = t1
         par["t2_measured"] = t2
         par["t2_model"] = model if h else None

@@ -211,11 +211,26 @@ def decomposition(w, c, runs, n):
                          steps, f(steps / mpi["cuts"] if mpi["cuts"] else None, "%.0f"),
                          mpi["rank0_ghosts"], f(mpi["rank0_exchange_bytes"] / 1e3, "%.0f"),
                          " ".join("%.4f" % z for z in mpi["faces_z"])))
+        if mpi.get("rebuilds"):
+            w.append("At its rebuilds rank 0 received %d grains from the other rank (%s per "
+                     "rebuild: its ghost slabs and the grains that crossed the face), in %s ms "
+                     "per rebuild of reductions, exchange and sort; it held %d of the %d grains at "
+                     "the last one. Over the run its face had %s ghosts and %s kB per step on "
+                     "average%s.\n" % (
+                         mpi["migrated"], f(mpi["migrated"] / mpi["rebuilds"], "%.0f"),
+                         f(mpi["rebuild_s"] / mpi["rebuilds"] * 1e3, "%.2f"), mpi["rank0_held"],
+                         mpi["grains"], f(mpi.get("mean_ghosts"), "%.0f"),
+                         f((mpi.get("mean_exchange_bytes") or 0) / 1e3, "%.0f"),
+                         "; the busiest rank was busy %s s, the least busy %s s (kicks, drift and "
+                         "force pass over the windows the cuts measured)" % (
+                             f(mpi["busy_max_s"], "%.2f"), f(mpi["busy_min_s"], "%.2f"))
+                         if mpi.get("busy_max_s") is not None else ""))
         if mpi.get("syncs"):
             steps = c.get("steps") or 1
             w.append("Rank 0 spent %s s in the steps' exchanges (%s ms per step, waiting for the "
-                     "other rank included) and %s s in %d whole-store gathers (%s ms and %s MB "
-                     "received each: %s bytes per grain of the other rank's share).\n" % (
+                     "other rank included) and %s s in %d whole-store gathers before the state "
+                     "was read (%s ms and %s MB received each: %s bytes per grain of the other "
+                     "rank's share).\n" % (
                          f(mpi["step_comm_s"], "%.2f"), f(mpi["step_comm_s"] / steps * 1e3, "%.3f"),
                          f(mpi["sync_s"], "%.2f"), mpi["syncs"],
                          f(mpi["sync_s"] / mpi["syncs"] * 1e3, "%.1f"),
@@ -231,9 +246,9 @@ def decomposition(w, c, runs, n):
                  "core/src/neighbour.c: cell layers of d + 0.15 d, %s slabs of whole layers, "
                  "%s grains each on average, %s layers): each face between two ranks moves one "
                  "slab each way per step, position, velocity and spin (3 x 32 B per grain, "
-                 "core/src/domain.c), and at each neighbour rebuild every rank gathers the whole "
-                 "store (its positions, velocities, forces, spins, torques and the list's "
-                 "histories) from the others.\n" % (geo.get("slabs"), f(geo.get("grains_per_slab_mean"), "%.0f"),
+                 "core/src/domain.c), and at each neighbour rebuild each rank receives the "
+                 "grains of its new ghost slabs and those that crossed a face, with their "
+                 "histories (core/src/migrate.c).\n" % (geo.get("slabs"), f(geo.get("grains_per_slab_mean"), "%.0f"),
                                                     geo.get("layers")))
         w.append("| ranks | grains per rank | ghost grains per face (in + out), mean / max | halo "
                  "bytes per face per step | largest rank's share / mean (whole slabs) |")
@@ -253,16 +268,20 @@ def decomposition(w, c, runs, n):
     gather = float(np.median([p["gather"]["seconds"] for p in probes])) if probes else None
     gbytes = probes[0]["gather"]["bytes_received"] if probes else None
     w.append("**The cost of a rebalance.** The engine recuts the slabs among the ranks at every "
-             "neighbour rebuild (`gr_domain_localise`: equal modelled cost of the slabs over "
-             "the ranks' measured speeds, as LAMMPS' `fix balance shift` does along one axis), "
-             "so a rebalance costs what a rebuild on several ranks costs beyond one: the recut, "
-             "a loop over the slabs, and before it the gather of every rank's grains and "
-             "histories into every store. %s\n" % (
-                 "That gather, timed alone here on 2 ranks with this case's counts "
-                 "(tests/bench/probe_mpi.c, median of %d turns): %s ms for %s MB received per "
-                 "rank. The engine does not time it itself." % (
+             "neighbour rebuild (equal modelled cost of the slabs over the ranks' measured "
+             "speeds, as LAMMPS' `fix balance shift` does along one axis; core/src/domain.c "
+             "`gr_domain_cut_ranks`), so a rebalance costs what a rebuild on several ranks costs "
+             "beyond one: the reductions that give every rank the grid and the layers' counts "
+             "and costs, the recut (a loop over the slabs), and the exchange of the grains whose "
+             "holder changed. %s%s\n" % (
+                 "The engine times that part of its rebuilds itself (above: %s ms per rebuild on "
+                 "2 ranks). " % f(mpi["rebuild_s"] / mpi["rebuilds"] * 1e3, "%.2f")
+                 if lines and mpi.get("rebuilds") else "",
+                 "A reader's gather of the whole store, timed alone here on 2 ranks with this "
+                 "case's counts (tests/bench/probe_mpi.c, median of %d turns): %s ms for %s MB "
+                 "received per rank; no rebuild needs one any more." % (
                      len(probes), f(gather * 1e3, "%.2f"), f(gbytes / 1e6, "%.1f"))
-                 if probes else "Not timed: probe_mpi was not built (no MPI for C)."))
+                 if probes else "probe_mpi was not built (no MPI for C)."))
 
 
 def agreement(w, c, runs):
@@ -320,12 +339,13 @@ def prediction(w, S, K=None):
     w.append(scalemodel.__doc__.split("\n\n", 1)[1].strip() + "\n")
     w.append("**Fitted here** (the %s-grain case): c_par = %s ns per particle-step (force pass "
              "and kicks, single steps, 1 core), c_nb = %s ns per grain per rebuild, one rebuild "
-             "per k = %s steps (%s), B_sync = %s bytes per grain (%s), and %s more whole-store gathers "
-             "per step beyond the rebuilds' (the engine's count less its cuts: the gathers before "
-             "the state is read for the outputs; none in the local design).%s\n" % (
+             "per k = %s steps (%s), B_sync = %s bytes per grain (%s), g = %s readers' "
+             "gathers per step (the engine's count over the run's steps), m = %s slabs' worth of "
+             "grains sent over a face per rebuild (%s).%s\n" % (
                  f(par["grains"], "%d"), f(par["c_par"] * 1e9, "%.1f"), f(par["c_nb"] * 1e9, "%.0f"),
                  f(par["k"], "%.1f"), par["k_source"], f(par["sync_bytes_per_grain"], "%.0f"),
-                 par["sync_source"], f(par.get("other_gathers_per_step"), "%.3f"), here_text(par)))
+                 par["sync_source"], f(par.get("other_gathers_per_step"), "%.4f"),
+                 f(par.get("migrant_slabs"), "%.2f"), par.get("migrant_source"), here_text(par)))
     w.append("**The paper's scene** (Ds = 30 mm, D = 15 mm, 3e5 grains, rho_b = 1500 kg/m3 as "
              "the paper states): Q_B = %s grains/s, Q = %s x Q_B = %s grains/s (the scaled "
              "silo's measured Q / Q_B above), so the free discharge lasts %s s of simulated "
@@ -345,8 +365,8 @@ def prediction(w, S, K=None):
                  f(net["alpha_net"] * 1e6, "%.1f"), f(net["beta_net"] / 1e9, "%.1f")))
     w.append("**PREDICTION** (model, not measured): wall time of the paper's free discharge.\n")
     w.append("| cores | grains per core | as built: wall time | speed-up | efficiency | of "
-             "which compute / rebuild / halo / reductions / gather (h) | with local rebuilds "
-             "and migration only: wall time | efficiency |")
+             "which compute / rebuild / halo / reductions / migration and gathers (h) | "
+             "without the readers' gathers: wall time | efficiency |")
     w.append("|---|---|---|---|---|---|---|---|")
     for r in P["rows"]:
         p = r["parts_s"]
@@ -359,16 +379,13 @@ def prediction(w, S, K=None):
     w.append("")
     best = min(P["rows"], key=lambda r: r["wall_s"])
     lim = P["limit"]
-    w.append("As built, the rebuild of the whole store on every rank and the gather of every "
-             "rank's grains into every store at each rebuild do not shrink with the ranks (the "
-             "gather's bytes even grow with the ranks that receive them): of the core counts "
-             "above the model's fastest is %d cores (%s h). With each rank "
-             "rebuilding only its own grains and ghosts and moving only the grains that cross "
-             "a face (as LAMMPS and LIGGGHTS do; bitwise equality across P then needs the "
-             "rebuild to give every pair the same list position and every grain the same "
-             "summation order as one process, which a rank-local sort by global cell order "
-             "can), the same model gives the right-hand columns.\n"
-             % (best["cores"], f(best["wall_s"] / 3600, "%.2f")))
+    w.append("As built, each rank rebuilds the list of the grains it holds and a rebuild moves "
+             "only the grains whose holder changed, so the rebuild shrinks with the ranks; what "
+             "does not is the readers' gather of the whole store into every rank before a series "
+             "sample, a field or a snapshot (its bytes grow with the ranks that receive them). "
+             "Of the core counts above the model's fastest is %d cores (%s h). Reducing the "
+             "outputs over the ranks instead, or gathering them on rank 0 only, gives the "
+             "right-hand columns.\n" % (best["cores"], f(best["wall_s"] / 3600, "%.2f")))
     w.append("**How many ranks a column can take.** Ranks own whole slabs and a slab is at "
              "least one cell layer (d + skin = 1.15 mm): the full 3e5-grain column (about %d "
              "layers) takes at most %d ranks with the engine's slab count (max(64, N / 1024)), "
@@ -392,8 +409,7 @@ def here_text(par):
         s += (" On this machine the decomposition's MPI calls, timed alone on 2 ranks with this "
               "case's byte counts (tests/bench/probe_mpi.c, median of %d turns, load average "
               "%s): the ghost exchange %s us per step (%s kB received), a reduction of 5 doubles "
-              "%s us, the gather of the whole store before a rebuild (and its recut) %s ms (%s MB "
-              "received: %s GB/s)." % (
+              "%s us, a reader's gather of the whole store %s ms (%s MB received: %s GB/s)." % (
                   h["probes"], f(h["load"], "%.1f"), f(h["halo_s"] * 1e6, "%.0f"),
                   f(h["halo_bytes"] / 1e3, "%.0f"), f(h["reduce_s"] * 1e6, "%.1f"),
                   f(h["gather_s"] * 1e3, "%.1f"), f(h["gather_bytes"] / 1e6, "%.1f"),
@@ -414,18 +430,11 @@ def here_text(par):
 
 def needs(w, S):
     """What the engine should report for this section to be complete."""
-    runs = ((S.get("cases") or {}).get("300000") or (S.get("cases") or {}).get("14000") or {}).get("runs") or {}
-    mpi = (runs.get("g_r2t1") or {}).get("mpi") or {}
-    have = "" if mpi.get("cuts") is None else (
-        " (it now prints rank 0's slabs, ghosts and exchange bytes at the last rebuild and the "
-        "number of cuts)")
-    w.append("**Wanted from the engine**%s, so that these numbers are measured in the run "
-             "instead of by the probe and the model: per rank, the mean over the run of the ghost "
-             "grains and exchange bytes per step per face (not only the last step's); the seconds "
-             "spent in the ghost exchange, in the per-step reductions and in the gathers "
-             "(`gr_domain_sync`), and waiting in them; the largest and smallest rank's busy "
-             "seconds (the imbalance the cuts leave); and for a rebalance the seconds of the "
-             "recut and of the gather it needs.\n" % have)
+    w.append("**Wanted from the engine**, so that more of these numbers are measured in the run "
+             "instead of by the probe and the model: every rank's means, not only rank 0's (the "
+             "ghosts, exchange bytes and grains received per rebuild of its two faces); the "
+             "seconds spent waiting at the step's exchanges apart from the exchanges "
+             "themselves; the seconds of the pair scan on a rank against the whole rebuild.\n")
 
 
 def check_section(w, K):
