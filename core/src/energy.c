@@ -41,12 +41,11 @@ static void grains_energy(const GrSim *sim, long i0, long i1, double *kin, doubl
     *pot = p;
 }
 
-/* Kinetic energy of the grains and the piston; potential energy in gravity
- * (-m g . x; the piston's with the weight it has at time t). Summed per slab
+/* Kinetic and gravitational potential energy of the grains, summed per slab
  * in slab order, then the grains that arrived since the last rebuild: on
  * several ranks each rank sums its own slabs (no gather of the store), every
  * rank the arrivals, which every rank holds alike. */
-static void motion_energy(GrSim *sim, double *kin, double *pot)
+static void grains_motion(GrSim *sim, double *kin, double *pot)
 {
     const GrNeigh *nb = &sim->nb;
     double pk[GR_MAX_SLABS], pp[GR_MAX_SLABS];
@@ -63,8 +62,23 @@ static void motion_energy(GrSim *sim, double *kin, double *pot)
     }
     double ka, pa;
     grains_energy(sim, gr_domain_arrivals(sim), sim->s.n, &ka, &pa);
-    k += ka;
-    p += pa;
+    *kin = k + ka;
+    *pot = p + pa;
+}
+
+double gr_energy_kinetic(GrSim *sim)
+{
+    double k, p;
+    grains_motion(sim, &k, &p);
+    return k;
+}
+
+/* The grains' and the piston's kinetic energy; potential energy in gravity
+ * (-m g . x; the piston's with the weight it has at time t). */
+static void motion_energy(GrSim *sim, double *kin, double *pot)
+{
+    double k, p;
+    grains_motion(sim, &k, &p);
     if (sim->piston.active) {
         k += gr_piston_kinetic_energy(sim);
         p -= gr_piston_potential_energy(sim, sim->run.time);

@@ -13,5 +13,8 @@
  * velocities: flush the pending kick first. */
 void gr_energy_reset(GrSim *sim);
 GrStatus gr_energy_check(GrSim *sim, GrError *err);
+/* The grains' kinetic energy (translation and rotation), summed per slab in
+ * slab order over the ranks (the series' value; needs no gather). */
+double gr_energy_kinetic(GrSim *sim);
 
 #endif

@@ -77,7 +77,8 @@ static GrStatus series_sample(GrSim *sim, const GrObserver *obs, GrError *err)
 {
     if (!obs || !obs->on_series)
         return GR_OK;
-    GrStatus fs = gr_kick_flush(sim, err);
+    /* a record of sums: reduced over the ranks, no gather */
+    GrStatus fs = gr_kick_flush_own(sim, err);
     if (fs != GR_OK)
         return fs;
     const GrSiloInfo *si = &sim->silo;
@@ -87,7 +88,7 @@ static GrStatus series_sample(GrSim *sim, const GrObserver *obs, GrError *err)
      * silo's whole cross-section pi Rs^2 (the orifice included) */
     double area = M_PI * si->silo_radius * si->silo_radius;
     long in_silo;
-    long active = gr_count_grains(sim, &in_silo);
+    long active = gr_domain_count_grains(sim, &in_silo);
     GrSeriesRecord r = {
         .step = sim->run.step,
         .time = sim->run.time,
@@ -95,7 +96,7 @@ static GrStatus series_sample(GrSim *sim, const GrObserver *obs, GrError *err)
         .grains = active,
         .grains_in_silo = in_silo,
         .discharged = sim->run.discharged,
-        .kinetic_energy = gr_kinetic_energy(sim),
+        .kinetic_energy = gr_energy_kinetic(sim),
         .bottom_force = push,
         .bottom_pressure = area > 0 ? push / area : 0.0,
         .piston_z = sim->piston.active ? sim->piston.z : NAN,

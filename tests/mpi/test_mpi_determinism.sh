@@ -44,7 +44,7 @@ groups=(/observables /fields /particles)
 mpi 2 run scene.json -o p2.h5 --threads 1 --save-packing p2.state -q
 mpi 2 run scene.json -o p2b.h5 --threads 1 --save-packing p2b.state -q
 mpi 3 run scene.json -o p3.h5 --threads 1 --save-packing p3.state -q
-mpi 4 run scene.json -o p4.h5 --threads 1 -q
+rep4=$(mpi 4 run scene.json -o p4.h5 --threads 1 -q)
 mpi 2 run scene.json -o p2t2.h5 --threads 2 --no-pin -q
 # the saves really happened, and the runs ran their discharge
 for f in p1.state p2.state p3.state; do [ -s $f ] || { echo "FAIL: no $f"; exit 1; }; done
@@ -53,6 +53,17 @@ same "P=2 as P=1" p1.h5 p2.h5 "${groups[@]}"
 same "P=2 twice" p2.h5 p2b.h5 "${groups[@]}"
 same "P=3 as P=1" p1.h5 p3.h5 "${groups[@]}"
 same "P=4 as P=1" p1.h5 p4.h5 "${groups[@]}"
+# the grains are owned by the ranks: rank 0 holds a part of them (its slabs
+# and one ghost slab on either side), and its rebuilds received grains from
+# the others with their histories (migrate.c)
+held=$(printf '%s\n' "$rep4" | sed -n 's/^rank 0 rebuilds *holds \([0-9]*\) of \([0-9]*\) grains, received \([0-9]*\) .*/\1 \2 \3/p')
+read -r h_own h_all h_recv <<<"${held:-0 0 0}"
+if [ "$h_all" -gt 0 ] && [ "$h_own" -lt "$h_all" ] && [ "$h_own" -gt 0 ] && [ "$h_recv" -gt 0 ]; then
+    echo "ok: on 4 ranks rank 0 holds $h_own of $h_all grains and received $h_recv at its rebuilds"
+else
+    echo "FAIL: on 4 ranks rank 0 should hold a part of the grains and receive some: '$held'"
+    fail=1
+fi
 same "P=2 x 2 threads as P=1" p1.h5 p2t2.h5 "${groups[@]}"
 same "state P=2 as P=1" p1.state p2.state /
 same "state P=3 as P=1" p1.state p3.state /
