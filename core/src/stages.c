@@ -452,8 +452,10 @@ static GrStatus progress(GrSim *sim, const GrObserver *obs, ProgressClock *pc, i
     /* rank 0's clock decides for every rank (its answer is broadcast) */
     if (!gr_domain_bcast_int(sim, final || now - pc->t_last >= interval))
         return GR_OK;
-    /* the observer may look at the grains */
-    GrStatus fs = gr_kick_flush(sim, err);
+    /* the observer may look at the grains: whole steps (on several ranks
+     * the record is reduced and the store not gathered; on_sync sees it
+     * whole) */
+    GrStatus fs = gr_kick_flush_own(sim, err);
     if (fs != GR_OK)
         return fs;
     double total = 0, done = 0;
@@ -465,6 +467,8 @@ static GrStatus progress(GrSim *sim, const GrObserver *obs, ProgressClock *pc, i
         else if (k == sim->run.stage)
             done += w * stage_fraction(sim);
     }
+    long in_silo;
+    gr_domain_count_grains(sim, &in_silo);
     double frac = total > 0 ? done / total : 1.0;
     if (final)
         frac = 1.0;
@@ -482,7 +486,7 @@ static GrStatus progress(GrSim *sim, const GrObserver *obs, ProgressClock *pc, i
                     .step = sim->run.step,
                     .time = sim->run.time,
                     .grains = sim->s.n,
-                    .grains_in_silo = gr_grains_in_silo(sim),
+                    .grains_in_silo = in_silo,
                     .particle_steps_per_s = rate,
                     .eta_s = frac > 0.01 && !final ? wall * (1.0 - frac) / frac : (final ? 0 : -1),
                     .wall_s = wall,

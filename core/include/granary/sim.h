@@ -165,7 +165,10 @@ enum {
 const char *gr_pipe_name(int pipe);
 
 /* Callbacks return 0 to go on; non-zero stops the run with err (set it) or, when
- * err is left GR_OK, with GR_ERR_INTERRUPTED. Any callback may be NULL. */
+ * err is left GR_OK, with GR_ERR_INTERRUPTED. Any callback may be NULL. On
+ * several ranks (GrRunOptions.comm) they run on rank 0 only; the simulation's
+ * grains are whole there in on_event, on_field, on_particles and on_sync;
+ * on_series and on_progress get records reduced over the ranks. */
 typedef struct GrObserver {
     void *user;
     int (*on_event)(void *user, const GrStageEvent *ev, GrError *err);
