@@ -183,9 +183,11 @@ def memory_between(w, cases):
     if rows:
         w.append("**Memory per grain per rank**, without the fixed base (libraries, MPI): the "
                  "largest rank's peak RSS at %s and at %s grains, and its growth per grain "
-                 "between them. On 2 ranks Granary's every rank holds the whole store (the "
-                 "design that keeps the bits independent of P), so its bytes per grain per rank "
-                 "do not halve as LIGGGHTS' do:\n" % (f(na, "%d"), f(nb, "%d")))
+                 "between them. On 2 ranks a Granary rank lists the pairs and histories of its "
+                 "own grains only, but keeps its store's record arrays sized for the whole "
+                 "scene (a reader's gather fills them: 204 bytes per grain of the scene), and "
+                 "rank 0 also holds every rank's live histories gathered for a saved state, so "
+                 "its bytes per grain per rank do not halve as LIGGGHTS' do:\n" % (f(na, "%d"), f(nb, "%d")))
         w.append("| configuration | MB at %s | MB at %s | bytes per grain |" % (f(na, "%d"), f(nb, "%d")))
         w.append("|---|---|---|---|")
         w.extend(rows)
