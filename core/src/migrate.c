@@ -50,19 +50,6 @@ static MPI_Comm comm_of(const GrDomain *d)
     return *(MPI_Comm *)d->comm;
 }
 
-static int grow(void **p, long *cap, long need, size_t size)
-{
-    if (need <= *cap)
-        return 1;
-    long ncap = need + need / 4 + 64;
-    void *q = realloc(*p, (size_t)ncap * size);
-    if (!q)
-        return 0;
-    *p = q;
-    *cap = ncap;
-    return 1;
-}
-
 static GrStatus nomem(GrError *err, const char *what)
 {
     return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the rebuild's %s", what);
@@ -144,7 +131,7 @@ static GrStatus reduce_layers(GrSim *sim, long o0, long o1, long e0, long k0, lo
     GrNeigh *nb = &sim->nb;
     const int nl = nb->dims[2];
     const long pl = (long)nb->dims[0] * nb->dims[1];
-    if (!grow((void **)&d->layer_n, &d->layer_cap, nl + 1, sizeof *d->layer_n))
+    if (!gr_grow_array((void **)&d->layer_n, &d->layer_cap, nl + 1, sizeof *d->layer_n))
         return nomem(err, "layers");
     long cap = d->layer_cap;
     double *c = realloc(d->layer_cost, (size_t)cap * sizeof *c);
@@ -325,8 +312,8 @@ static GrStatus exchange(GrSim *sim, long o0, long o1, long rcount[3], long rcou
             ts += cnt[3 * q + k];
             tr += rc[3 * q + k];
         }
-        if (!grow(&d->sbuf[k], &d->sbuf_cap[k], ts + 1, unit_of[k]) ||
-            !grow(&d->rbuf[k], &d->rbuf_cap[k], tr + 1, unit_of[k]))
+        if (!gr_grow_array(&d->sbuf[k], &d->sbuf_cap[k], ts + 1, unit_of[k]) ||
+            !gr_grow_array(&d->rbuf[k], &d->rbuf_cap[k], tr + 1, unit_of[k]))
             st = nomem(err, "exchange's buffers");
         rcount[k] = tr;
     }
@@ -399,7 +386,7 @@ static GrStatus place_grains(GrSim *sim, long o0, long o1, long e0, long nrecv, 
     int L0, L1;
     held_layers(d, d->rank, &L0, &L1);
     const long c0 = (long)L0 * pl, nc = (long)(L1 - L0) * pl;
-    if (!grow((void **)&d->cursor, &d->cursor_cap, nc + 1, sizeof *d->cursor))
+    if (!gr_grow_array((void **)&d->cursor, &d->cursor_cap, nc + 1, sizeof *d->cursor))
         return nomem(err, "sort");
     int32_t *cur = d->cursor;
     memset(cur, 0, (size_t)(nc + 1) * sizeof *cur);
@@ -473,7 +460,7 @@ static GrStatus place_grains(GrSim *sim, long o0, long o1, long e0, long nrecv, 
 #undef MINE
     /* every record array through one buffer: all its sources are read
      * before any slot is written */
-    if (!grow(&d->cand, &d->cand_cap, m + 1, sizeof(GrV4)))
+    if (!gr_grow_array(&d->cand, &d->cand_cap, m + 1, sizeof(GrV4)))
         return nomem(err, "sort's buffer");
     GrV4 *tmp = d->cand;
     GrV4 *arr[5] = {s->pos, s->vel, s->frc, s->omg, s->trq};
@@ -559,7 +546,7 @@ static GrStatus take_carries(GrSim *sim, const long rcount[3], GrError *err)
         nb->ncarry = c0 + np;
     }
     if (nw > 0) {
-        if (!grow((void **)&nb->wcarry, &nb->wcarry_cap, w0 + nw, sizeof *nb->wcarry))
+        if (!gr_grow_array((void **)&nb->wcarry, &nb->wcarry_cap, w0 + nw, sizeof *nb->wcarry))
             return nomem(err, "wall histories");
         memcpy(nb->wcarry + w0, d->rbuf[BUF_WALLS], (size_t)nw * sizeof *nb->wcarry);
         nb->nwcarry = w0 + nw;

@@ -120,6 +120,9 @@ static inline long gr_cell_of(const GrNeigh *nb, const GrV4 *p)
 
 /* neighbour.c */
 GrStatus gr_neigh_rebuild(GrSim *sim, GrError *err);
+/* *p with room for need entries of size bytes (a quarter more than asked
+ * when it grows, contents kept); 0 when the allocation failed. */
+int gr_grow_array(void **p, long *cap, long need, size_t size);
 /* The cell grid over the box [lo, hi] of live grains (coarser cells when
  * the box is huge). */
 GrStatus gr_neigh_grid(GrSim *sim, const double lo[3], const double hi[3], long live, GrError *err);

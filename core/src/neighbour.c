@@ -56,7 +56,7 @@ static void *rebuild_scratch(GrNeigh *nb, size_t bytes)
     return nb->scratch;
 }
 
-static int grow(void **p, long *cap, long need, size_t size)
+int gr_grow_array(void **p, long *cap, long need, size_t size)
 {
     if (need <= *cap)
         return 1;
@@ -155,7 +155,7 @@ static GrStatus collect_carry(GrSim *sim, GrError *err)
     }
     nb->nwcarry = 0;
     if (nb->nhits) {
-        if (!grow((void **)&nb->wcarry, &nb->wcarry_cap, nb->nhits, sizeof *nb->wcarry))
+        if (!gr_grow_array((void **)&nb->wcarry, &nb->wcarry_cap, nb->nhits, sizeof *nb->wcarry))
             return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate wall histories");
         long c = 0;
         for (long k = 0; k < nb->nhits; k++) {
@@ -230,7 +230,7 @@ GrStatus gr_neigh_grid(GrSim *sim, const double lo_in[3], const double hi_in[3],
         nc *= nb->dims[a];
     }
     nb->ncells = nc;
-    if (!grow((void **)&nb->cell_start, &nb->cells_cap, nc + 1, sizeof *nb->cell_start))
+    if (!gr_grow_array((void **)&nb->cell_start, &nb->cells_cap, nc + 1, sizeof *nb->cell_start))
         return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate %ld cells", nc);
     return GR_OK;
 }
@@ -531,7 +531,7 @@ static GrStatus build_pairs(GrSim *sim, long p0, long p1, GrError *err)
     if (n <= 8192 || nt < 1)
         nt = 1;
     long cap_start = nb->start_cap;
-    if (!grow((void **)&nb->start, &cap_start, p1 + 1, sizeof *nb->start))
+    if (!gr_grow_array((void **)&nb->start, &cap_start, p1 + 1, sizeof *nb->start))
         return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the neighbour list");
     nb->start_cap = cap_start;
     nb->start[p0] = 0;
@@ -639,7 +639,7 @@ static GrStatus build_hits(GrSim *sim, GrError *err)
     for (int k = 0; k < ns; k++)
         counts[k + 1] += counts[k];
     long total = counts[ns];
-    if (!grow((void **)&nb->hits, &nb->hits_cap, total, sizeof *nb->hits))
+    if (!gr_grow_array((void **)&nb->hits, &nb->hits_cap, total, sizeof *nb->hits))
         return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate wall contacts");
 #pragma omp parallel for schedule(dynamic, 1) num_threads(nt) if (s->n > 8192)
     for (int k = 0; k < ns; k++) {
@@ -803,7 +803,7 @@ static GrStatus size_contact_buffers(GrSim *sim, GrError *err)
             long np = nb->start[nb->slab_start[k + 1]] - nb->start[nb->slab_start[k]];
             need = np > need ? np : need;
         }
-        if (!grow((void **)&nb->cont[t], &nb->cont_cap[t], need, sizeof *nb->cont[t]))
+        if (!gr_grow_array((void **)&nb->cont[t], &nb->cont_cap[t], need, sizeof *nb->cont[t]))
             return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the contact buffers");
     }
     return GR_OK;
