@@ -416,8 +416,9 @@ static void print_summary(RunCtx *c, const char *path, double wall, const GrSim 
             printf(" %.6g", ri.face_z[q]);
         printf(" m\n");
         printf("rank 0 communication   %.2f s in the steps' exchanges, %.2f s in %ld whole-store "
-               "gathers (%.1f MB in)\n",
-               ri.step_comm_s, ri.sync_s, ri.syncs, ri.sync_bytes / 1e6);
+               "gathers (%.1f MB in), %.2f s in %ld gathers onto rank 0 (%.1f MB in)\n",
+               ri.step_comm_s, ri.sync_s, ri.syncs, ri.sync_bytes / 1e6, ri.root_gather_s,
+               ri.root_gathers, ri.root_gather_bytes / 1e6);
         printf("rank 0 rebuilds        holds %ld of %ld grains, received %ld from other ranks in "
                "%ld rebuilds, %.2f s in their reductions, exchanges and sorts\n",
                ri.held, ri.grains, ri.migrated, ri.cuts, ri.rebuild_s);

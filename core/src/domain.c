@@ -51,6 +51,9 @@ GrRanksInfo gr_sim_ranks(const GrSim *sim)
     r.step_comm_s = d->step_comm_s;
     r.sync_s = d->sync_s;
     r.sync_bytes = d->sync_bytes;
+    r.root_gathers = d->root_gathers;
+    r.root_gather_s = d->root_gather_s;
+    r.root_gather_bytes = d->root_gather_bytes;
     r.held = d->h1 - d->h0;
     r.grains = d->glist;
     r.migrated = d->migrated;
@@ -119,6 +122,18 @@ GrStatus gr_domain_migrate(GrSim *sim, GrError *err)
 {
     (void)sim;
     return gr_error_set(err, GR_ERR_INVALID, NULL, "this build has no MPI");
+}
+
+void gr_domain_gather_root(GrSim *sim, int what)
+{
+    (void)sim;
+    (void)what;
+}
+
+int gr_domain_is_root(const GrSim *sim)
+{
+    (void)sim;
+    return 1;
 }
 
 void gr_domain_list_range(const GrSim *sim, long *p0, long *p1)
@@ -377,6 +392,45 @@ static GrStatus gather_histories(GrSim *sim, GrError *err)
     if (!ok)
         return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the gathered histories");
     return GR_OK;
+}
+
+/* One array's own ranges onto rank 0. */
+static void gather_root(GrDomain *d, void *base, size_t unit)
+{
+    shares(d, d->gslab_start, NULL, unit);
+    for (int r = 1; r < d->nranks; r++)
+        d->root_gather_bytes += d->rank == 0 ? (double)d->counts[r] : 0.0;
+    if (d->rank == 0)
+        MPI_Gatherv(MPI_IN_PLACE, 0, MPI_BYTE, base, d->counts, d->displs, MPI_BYTE, 0, comm_of(d));
+    else
+        MPI_Gatherv((char *)base + d->displs[d->rank], d->counts[d->rank], MPI_BYTE, NULL, NULL,
+                    NULL, MPI_BYTE, 0, comm_of(d));
+}
+
+void gr_domain_gather_root(GrSim *sim, int what)
+{
+    GrDomain *d = &sim->dom;
+    if (!gr_domain_multi(d) || !d->valid || !d->stale)
+        return;
+    GrStore *s = &sim->s;
+    const double t0 = gr_wall_seconds();
+    if (what & GR_GATHER_POS)
+        gather_root(d, s->pos, sizeof(GrV4));
+    if (what & GR_GATHER_VEL)
+        gather_root(d, s->vel, sizeof(GrV4));
+    if (what & GR_GATHER_FRC)
+        gather_root(d, s->frc, sizeof(GrV4));
+    if ((what & GR_GATHER_OMG) && s->omg)
+        gather_root(d, s->omg, sizeof(GrV4));
+    if (what & GR_GATHER_ID)
+        gather_root(d, s->id, sizeof *s->id);
+    d->root_gathers++;
+    d->root_gather_s += gr_wall_seconds() - t0;
+}
+
+int gr_domain_is_root(const GrSim *sim)
+{
+    return sim->dom.rank == 0;
 }
 
 GrStatus gr_domain_sync(GrSim *sim, GrError *err)

@@ -79,6 +79,8 @@ typedef struct GrDomain {
     double *rank_busy;
     long cuts, syncs;
     double step_comm_s, sync_s, sync_bytes;
+    long root_gathers; /* gathers onto rank 0 alone (snapshots) */
+    double root_gather_s, root_gather_bytes;
 } GrDomain;
 
 static inline int gr_domain_multi(const GrDomain *d)
@@ -97,6 +99,22 @@ void gr_domain_reset(GrSim *sim);
  * changed them since the last sync, and the live histories of every rank's
  * own slabs onto rank 0 (for a saved state). */
 GrStatus gr_domain_sync(GrSim *sim, GrError *err);
+/* The records a snapshot reads, of every rank's own grains, gathered onto
+ * rank 0 only (what = GR_GATHER_* bits): rank 0's store is then whole for
+ * those arrays until the next step; the others' is unchanged, and so is
+ * whether the store counts as whole (the collectives' paths stay the same
+ * on every rank). */
+enum {
+    GR_GATHER_POS = 1,
+    GR_GATHER_VEL = 2,
+    GR_GATHER_FRC = 4,
+    GR_GATHER_OMG = 8,
+    GR_GATHER_ID = 16
+};
+void gr_domain_gather_root(GrSim *sim, int what);
+/* Whether this process computes what only rank 0 reports (1 on one
+ * process). */
+int gr_domain_is_root(const GrSim *sim);
 /* The rebuild's part on several ranks (migrate.c), after the old list's live
  * histories were collected: the grid and the slabs over every rank's grains,
  * the ranks' cuts (from the modelled cost of the slabs and the ranks'

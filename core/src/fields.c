@@ -97,17 +97,12 @@ GrPackingInfo gr_packing_measure(const GrSim *sim)
     return pk;
 }
 
-GrStatus gr_fields_emit(GrSim *sim, const GrObserver *obs, GrError *err)
+/* The field snapshot of the store's grains into snap (the buffers made at
+ * the first). */
+static GrStatus field_snapshot(GrSim *sim, GrFieldSnapshot *out, GrError *err)
 {
-    if (!obs || !obs->on_field || !sim->silo.has_silo)
-        return GR_OK;
-    GrStatus fs = gr_kick_flush(sim, err);
-    if (fs != GR_OK)
-        return fs;
     const GrStore *s = &sim->s;
     int nr = (int)sim->run.fields_nr, nz = (int)sim->run.fields_nz;
-    if (nr <= 0 || nz <= 0)
-        return GR_OK;
     long nb = (long)nr * nz;
     if (!sim->field_buf) { /* both or neither: a failure leaves none half made */
         float *fb = malloc((size_t)nb * 5 * sizeof *fb);
@@ -156,29 +151,46 @@ GrStatus gr_fields_emit(GrSim *sim, const GrObserver *obs, GrError *err)
             den[k] = (float)(a[3] / vbin);
             pr[k] = (float)(a[4] / (3.0 * vbin));
         }
-    GrFieldSnapshot snap = {.step = sim->run.step,
-                            .time = sim->run.time,
-                            .grains_in_silo = in_silo,
-                            .nr = nr,
-                            .nz = nz,
-                            .bin_size = b,
-                            .z0 = z0,
-                            .count = count,
-                            .vz = vz,
-                            .vr = vr,
-                            .density = den,
-                            .pressure = pr};
+    *out = (GrFieldSnapshot){.step = sim->run.step,
+                             .time = sim->run.time,
+                             .grains_in_silo = in_silo,
+                             .nr = nr,
+                             .nz = nz,
+                             .bin_size = b,
+                             .z0 = z0,
+                             .count = count,
+                             .vz = vz,
+                             .vr = vr,
+                             .density = den,
+                             .pressure = pr};
+    return GR_OK;
+}
+
+/* On several ranks rank 0 alone computes a snapshot, from its own records
+ * and those gathered onto it; the others take part in its callback's answer
+ * (the observer runs on rank 0), and in its error when it has one. */
+GrStatus gr_fields_emit(GrSim *sim, const GrObserver *obs, GrError *err)
+{
+    if (!obs || !obs->on_field || !sim->silo.has_silo)
+        return GR_OK;
+    GrStatus fs = gr_kick_flush_own(sim, err);
+    if (fs != GR_OK)
+        return fs;
+    if (sim->run.fields_nr <= 0 || sim->run.fields_nz <= 0)
+        return GR_OK;
+    gr_domain_gather_root(sim, GR_GATHER_POS | GR_GATHER_VEL | GR_GATHER_FRC);
+    GrFieldSnapshot snap = {.step = sim->run.step, .time = sim->run.time};
+    fs = gr_domain_is_root(sim) ? field_snapshot(sim, &snap, err) : GR_OK;
+    fs = gr_domain_status(sim, fs, err);
+    if (fs != GR_OK)
+        return fs;
     gr_error_clear(err);
     return gr_observer_said(obs->on_field(obs->user, &snap, err), err);
 }
 
-GrStatus gr_particles_emit(GrSim *sim, const GrObserver *obs, GrError *err)
+/* The particle snapshot of the store's grains into snap. */
+static GrStatus particle_snapshot(GrSim *sim, GrParticleSnapshot *out, GrError *err)
 {
-    if (!obs || !obs->on_particles)
-        return GR_OK;
-    GrStatus fs = gr_kick_flush(sim, err);
-    if (fs != GR_OK)
-        return fs;
     const GrStore *s = &sim->s;
     long cap = s->cap;
     if (!sim->snap_id) { /* both or neither */
@@ -213,14 +225,32 @@ GrStatus gr_particles_emit(GrSim *sim, const GrObserver *obs, GrError *err)
         r[n] = p.w;
         n++;
     }
-    GrParticleSnapshot snap = {.step = sim->run.step,
-                               .time = sim->run.time,
-                               .n = n,
-                               .id = sim->snap_id,
-                               .position = x,
-                               .velocity = v,
-                               .angular_velocity = s->omg ? w : NULL,
-                               .radius = r};
+    *out = (GrParticleSnapshot){.step = sim->run.step,
+                                .time = sim->run.time,
+                                .n = n,
+                                .id = sim->snap_id,
+                                .position = x,
+                                .velocity = v,
+                                .angular_velocity = s->omg ? w : NULL,
+                                .radius = r};
+    return GR_OK;
+}
+
+/* As gr_fields_emit: rank 0 alone computes it, from the records gathered
+ * onto it. */
+GrStatus gr_particles_emit(GrSim *sim, const GrObserver *obs, GrError *err)
+{
+    if (!obs || !obs->on_particles)
+        return GR_OK;
+    GrStatus fs = gr_kick_flush_own(sim, err);
+    if (fs != GR_OK)
+        return fs;
+    gr_domain_gather_root(sim, GR_GATHER_POS | GR_GATHER_VEL | GR_GATHER_OMG | GR_GATHER_ID);
+    GrParticleSnapshot snap = {.step = sim->run.step, .time = sim->run.time};
+    fs = gr_domain_is_root(sim) ? particle_snapshot(sim, &snap, err) : GR_OK;
+    fs = gr_domain_status(sim, fs, err);
+    if (fs != GR_OK)
+        return fs;
     gr_error_clear(err);
     return gr_observer_said(obs->on_particles(obs->user, &snap, err), err);
 }

@@ -169,7 +169,7 @@ static GrStatus begin_stage(GrSim *sim, const GrObserver *obs, int *instant, GrE
         }
         break;
     case GR_STAGE_SETTLE:
-        run->settle_ke0 = gr_kinetic_energy(sim);
+        run->settle_ke0 = gr_energy_kinetic(sim);
         break;
     default:
         break;
@@ -283,15 +283,16 @@ static const char *stage_condition(GrSim *sim, int *timeout, GrError *err, GrSta
         break;
     case GR_STAGE_SETTLE:
         if (due) {
-            GrStatus fs = gr_kick_flush(sim, err);
+            /* counts and sums: reduced over the ranks, no gather */
+            GrStatus fs = gr_kick_flush_own(sim, err);
             if (fs == GR_OK)
                 fs = energy_guard(sim, err);
             if (fs != GR_OK) {
                 *fail = fs;
                 return "error";
             }
-            long n = gr_count_grains(sim, NULL);
-            double ke = gr_kinetic_energy(sim);
+            long n = gr_domain_count_grains(sim, NULL);
+            double ke = gr_energy_kinetic(sim);
             const GrPiston *p = &sim->piston;
             int piston_ok = 1;
             if (p->active) {

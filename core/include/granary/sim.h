@@ -167,8 +167,9 @@ const char *gr_pipe_name(int pipe);
 /* Callbacks return 0 to go on; non-zero stops the run with err (set it) or, when
  * err is left GR_OK, with GR_ERR_INTERRUPTED. Any callback may be NULL. On
  * several ranks (GrRunOptions.comm) they run on rank 0 only; the simulation's
- * grains are whole there in on_event, on_field, on_particles and on_sync;
- * on_series and on_progress get records reduced over the ranks. */
+ * grains are whole there in on_event and on_sync; on_field and on_particles
+ * get snapshots rank 0 made from records gathered onto it, on_series and
+ * on_progress records reduced over the ranks. */
 typedef struct GrObserver {
     void *user;
     int (*on_event)(void *user, const GrStageEvent *ev, GrError *err);
@@ -277,6 +278,8 @@ typedef struct GrRanksInfo {
     double rebuild_s;
     double mean_ghosts, mean_exchange_bytes;
     double busy_max_s, busy_min_s;
+    long root_gathers; /* gathers of the snapshots' records onto rank 0 alone */
+    double root_gather_s, root_gather_bytes;
 } GrRanksInfo;
 GrRanksInfo gr_sim_ranks(const GrSim *sim);
 /* Vertical force of grains on a wall (N) in the last force pass. */

@@ -19,25 +19,30 @@ it. Per step:
                                                 a rebuild's reductions (box, layers, cut)
                                                 and the grains it sends over each face
           + g [alpha ceil(log2 P) + (P-1)/P N B_sync / beta_ag(P)]
-                                                the readers' gathers, g per step
+                                                the gathers onto every rank (fill checks,
+                                                stage boundaries, sync points), g per step
+          + g0 [alpha ceil(log2 P) + (P-1)/P N B_0 / beta_0(P)]
+                                                the snapshots' gathers onto rank 0, g0 per step
 
 with I(P) the largest rank's share of the slabs' work over the mean (whole
 slabs cannot be split), t_halo = 2 faces x (alpha + 96 B x ghosts / beta), the
 ghosts of a face one slab on each side (N / n_s grains each), m the grains a
 rebuild sends over a face (its ghost slabs and the grains that crossed it,
 measured on 2 ranks, in slabs' worth), B_mig = 184 B per grain record, and
-B_sync the bytes per grain of a reader's gather (positions, velocities,
-forces, spins, torques: 5 x 32 B, ids and materials 12 B).
+B_sync the bytes per grain of a gather onto every rank (positions,
+velocities, forces, spins, torques: 5 x 32 B, ids and materials 12 B), B_0
+those of a snapshot's gather onto rank 0 (the records it reads), beta_0 what
+rank 0 alone can receive (its node's memory, or its link from the other
+nodes), beta_ag what each rank can when all of them receive.
 
 Fitted on this machine: c_par and c_nb from the 1-rank single-step run's parts
 (`time per part`), k from the rebuild count (the engine's), m and g from the
-engine's counts on 2 ranks. The MPI calls themselves are timed alone on this
+engine's counts on 2 ranks, g0 and B_0 likewise. The MPI calls themselves are timed alone on this
 machine with the scene's byte counts (tests/bench/probe_mpi.c), and the model
 with them is set against the 2-rank run's measured time per step. The network
 of the predicted cluster is an assumption, stated beside the numbers. The
-right-hand columns of the prediction drop the readers' gathers (g = 0): the
-outputs reduced over the ranks or gathered on rank 0 only, as LAMMPS' dumps
-are."""
+right-hand columns of the prediction drop the gathers onto every rank
+(g = 0): the fill's and the sync points' checks reduced too."""
 import math
 
 import numpy as np
@@ -137,7 +142,10 @@ def step_time(P, n, par, net, local=False):
     migrate = (3.0 * lg * alpha + 2.0 * (alpha + mig / beta_p2p)) / par["k"]
     bsync = par["sync_bytes_per_grain"] * n * (P - 1) / P
     gathers = 0.0 if local else par.get("other_gathers_per_step", 0.0)
-    sync = migrate + (alpha * lg + bsync / beta_ag) * gathers
+    beta_0 = 1.0 / ((1.0 - remote) / net["beta_mem"] + remote / net["beta_net"])
+    b0 = par.get("root_bytes_per_grain", 0.0) * n * (P - 1) / P
+    root = (alpha * lg + b0 / beta_0) * par.get("root_gathers_per_step", 0.0)
+    sync = migrate + (alpha * lg + bsync / beta_ag) * gathers + root
     tot = comp + rebuild + halo + red + sync
     return {"compute": comp, "rebuild": rebuild, "halo": halo, "reductions": red, "sync": sync,
             "migrate": migrate, "total": tot, "slabs": ns, "busy_ranks": busy,
@@ -220,6 +228,10 @@ def fit(S, K=None):
             ", in the check run below" if mpi.get("from_check") else "")
         # the gathers before the state is read (series, fields, snapshots)
         other_gathers = mpi["syncs"] / steps
+    root_g, root_b = 0.0, 0.0
+    if mpi.get("root_gathers") and mpi.get("root_gather_mb"):
+        root_g = mpi["root_gathers"] / steps
+        root_b = mpi["root_gather_mb"] * 1e6 / mpi["root_gathers"] / (0.5 * n)
     mslabs, msrc = MIGRANT_SLABS, "assumed"
     if mpi.get("migrated") and mpi.get("rebuilds") and mpi.get("slabs"):
         mslabs = mpi["migrated"] / mpi["rebuilds"] / (n / mpi["slabs"])
@@ -229,6 +241,7 @@ def fit(S, K=None):
            "k": k, "k_source": src, "rs": rs,
            "sync_bytes_per_grain": bsync, "other_gathers_per_step": other_gathers,
            "migrant_slabs": mslabs, "migrant_source": msrc,
+           "root_gathers_per_step": root_g, "root_bytes_per_grain": root_b,
            "wall_per_step_1": wall / steps if wall else None}
     # this machine: the decomposition's MPI calls timed alone on 2 ranks with
     # this case's byte counts (probe_mpi, the median over the turns), and the
@@ -254,8 +267,11 @@ def fit(S, K=None):
             # exchange's measured rate); the readers' gathers
             mig_bytes = par["migrant_slabs"] * n / ns * MIGRANT_BYTES
             mig_s = h["halo_s"] * mig_bytes / h["halo_bytes"] if h["halo_bytes"] else 0.0
+            # (a snapshot's gather onto rank 0 on 2 ranks: the probe's gather
+            # scaled to its bytes)
             model += (h["halo_s"] + 2 * h["reduce_s"] + (3 * h["reduce_s"] + mig_s) *
-                      rebuilds / steps + h["gather_s"] * other_gathers)
+                      rebuilds / steps + h["gather_s"] * other_gathers +
+                      h["gather_s"] * root_g * (root_b / bsync if bsync else 0.0))
         if mpi.get("rebuild_s") is not None:
             par["rebuild_exchange_s"] = mpi["rebuild_s"] / rebuilds
         par["t1_measured"] = t1

@@ -341,13 +341,15 @@ def prediction(w, S, K=None):
     w.append(scalemodel.__doc__.split("\n\n", 1)[1].strip() + "\n")
     w.append("**Fitted here** (the %s-grain case): c_par = %s ns per particle-step (force pass "
              "and kicks, single steps, 1 core), c_nb = %s ns per grain per rebuild, one rebuild "
-             "per k = %s steps (%s), B_sync = %s bytes per grain (%s), g = %s readers' "
-             "gathers per step (the engine's count over the run's steps), m = %s slabs' worth of "
+             "per k = %s steps (%s), B_sync = %s bytes per grain (%s), g = %s gathers onto every "
+             "rank per step (the engine's count over the run's steps), g0 = %s gathers onto rank "
+             "0 per step of B_0 = %s bytes per grain (the same), m = %s slabs' worth of "
              "grains sent over a face per rebuild (%s).%s\n" % (
                  f(par["grains"], "%d"), f(par["c_par"] * 1e9, "%.1f"), f(par["c_nb"] * 1e9, "%.0f"),
                  f(par["k"], "%.1f"), par["k_source"], f(par["sync_bytes_per_grain"], "%.0f"),
                  par["sync_source"], f(par.get("other_gathers_per_step"), "%.4f"),
-                 f(par.get("migrant_slabs"), "%.2f"), par.get("migrant_source"), here_text(par)))
+                 f(par.get("root_gathers_per_step"), "%.4f"),
+                 f(par.get("root_bytes_per_grain"), "%.0f"), f(par.get("migrant_slabs"), "%.2f"), par.get("migrant_source"), here_text(par)))
     w.append("**The paper's scene** (Ds = 30 mm, D = 15 mm, 3e5 grains, rho_b = 1500 kg/m3 as "
              "the paper states): Q_B = %s grains/s, Q = %s x Q_B = %s grains/s (the scaled "
              "silo's measured Q / Q_B above), so the free discharge lasts %s s of simulated "
@@ -368,7 +370,7 @@ def prediction(w, S, K=None):
     w.append("**PREDICTION** (model, not measured): wall time of the paper's free discharge.\n")
     w.append("| cores | grains per core | as built: wall time | speed-up | efficiency | of "
              "which compute / rebuild / halo / reductions / migration and gathers (h) | "
-             "without the readers' gathers: wall time | efficiency |")
+             "without the gathers onto every rank: wall time | efficiency |")
     w.append("|---|---|---|---|---|---|---|---|")
     for r in P["rows"]:
         p = r["parts_s"]
@@ -382,12 +384,14 @@ def prediction(w, S, K=None):
     best = min(P["rows"], key=lambda r: r["wall_s"])
     lim = P["limit"]
     w.append("As built, each rank rebuilds the list of the grains it holds and a rebuild moves "
-             "only the grains whose holder changed, so the rebuild shrinks with the ranks; what "
-             "does not is the readers' gather of the whole store into every rank before a series "
-             "sample, a field or a snapshot (its bytes grow with the ranks that receive them). "
-             "Of the core counts above the model's fastest is %d cores (%s h). Reducing the "
-             "outputs over the ranks instead, or gathering them on rank 0 only, gives the "
-             "right-hand columns.\n" % (best["cores"], f(best["wall_s"] / 3600, "%.2f")))
+             "only the grains whose holder changed, so the rebuild shrinks with the ranks; the "
+             "checks, series and progress reduce, and the snapshots gather onto rank 0 alone. "
+             "What does not shrink is the gather of the whole store onto every rank at the fill "
+             "checks, the stage boundaries and the sync points (its bytes grow with the ranks "
+             "that receive them) and rank 0's share of the snapshots' gathers. Of the core "
+             "counts above the model's fastest is %d cores (%s h). Without the gathers onto "
+             "every rank the model gives the right-hand columns.\n"
+             % (best["cores"], f(best["wall_s"] / 3600, "%.2f")))
     w.append("**How many ranks a column can take.** Ranks own whole slabs and a slab is at "
              "least one cell layer (d + skin = 1.15 mm): the full 3e5-grain column (about %d "
              "layers) takes at most %d ranks with the engine's slab count (max(64, N / 1024)), "

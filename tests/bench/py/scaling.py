@@ -177,6 +177,7 @@ COMM_RE = re.compile(r"rank 0 communication\s+([0-9.]+) s in the steps' exchange
                      r"(\d+) whole-store gathers \(([0-9.]+) MB in\)")
 
 
+ROOT_RE = re.compile(r"([0-9.]+) s in (\d+) gathers onto rank 0 \(([0-9.]+) MB in\)")
 MEANS_RE = re.compile(r"ranks' means\s+([0-9.]+) ghosts and ([0-9.]+) bytes exchanged per step on "
                       r"rank 0; busy ([0-9.]+) s on the busiest rank, ([0-9.]+) s")
 REBUILD_RE = re.compile(r"rank 0 rebuilds\s+holds (\d+) of (\d+) grains, received (\d+) from other "
@@ -192,6 +193,10 @@ def mpi_report(text):
              if ln.startswith("ranks ") or ln.startswith("rank 0 communication")
              or ln.startswith("rank 0 rebuilds") or ln.startswith("ranks' means")]
     out = {"lines": lines}
+    m = ROOT_RE.search(text)
+    if m:
+        out.update({"root_gather_s": float(m.group(1)), "root_gathers": int(m.group(2)),
+                    "root_gather_mb": float(m.group(3))})
     m = MEANS_RE.search(text)
     if m:
         out.update({"mean_ghosts": float(m.group(1)), "mean_exchange_bytes": float(m.group(2)),
