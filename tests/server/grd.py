@@ -3,6 +3,7 @@ temporary data directory and a port file, talk HTTP to it (standard library
 only), and stop it with SIGTERM requiring a clean exit."""
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -132,6 +133,55 @@ class Daemon:
                 return r.json()
             time.sleep(0.2)
         raise RuntimeError(f"job {job_id} did not reach {statuses} in {timeout} s")
+
+
+def alive(pid):
+    """Whether process pid runs (not a zombie)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except (OSError, IndexError):
+        return False
+
+
+def kill_sessions(sids):
+    """SIGKILL to every process of those sessions (a run: mpirun puts each rank
+    in a process group of its own, in mpirun's session)."""
+    for pid in os.listdir("/proc"):
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                if int(f.read().rsplit(")", 1)[1].split()[3]) in sids:
+                    os.kill(int(pid), signal.SIGKILL)
+        except (OSError, ValueError, IndexError):
+            pass
+
+
+def kill_runs(d):
+    """Kills what is left of every process run the daemon launched (their
+    sessions, from the handles its log names)."""
+    kill_sessions({int(x) for x in re.findall(r"process run local:(\d+):", d.log_text())})
+
+
+def fake_engine(path, rank_var, ntasks_var=None):
+    """Writes an executable stand-in for `granary run` on every rank: it writes
+    rankR.txt (its pid, OMP_NUM_THREADS, the task count when ntasks_var names
+    its variable, its arguments), rank 0 a status file of a running job at step
+    4321, then it waits."""
+    tasks = " ${%s:-?}" % ntasks_var if ntasks_var else ""
+    with open(path, "w") as f:
+        f.write(f"""#!/bin/sh
+# A stand-in for `granary run` on every rank: says where it runs, reports a step, waits.
+rank=${{{rank_var}:-0}}
+echo "$$ $OMP_NUM_THREADS{tasks} $*" > "rank$rank.txt"
+if [ "$rank" = 0 ]; then
+  printf '{{"format":"granary-status","version":1,"state":"running","pid":%d,"stage":"discharge",' $$ > status.json.tmp
+  printf '"stage_index":2,"nstages":3,"step":4321,"sim_time":0.02,"grains":150,"grains_in_silo":150,' >> status.json.tmp
+  printf '"particle_steps_per_s":1000,"eta_s":5,"progress":40,"checkpoint_step":-1}}' >> status.json.tmp
+  mv status.json.tmp status.json
+fi
+exec sleep 300
+""")
+    os.chmod(path, 0o700)
 
 
 def h5_values(path, dataset):

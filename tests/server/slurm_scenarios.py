@@ -298,28 +298,12 @@ def rest_unreachable(s):
     grd.check("Slurm answers again" in d.log_text(), "the log says Slurm answers again")
 
 
-FAKE = """#!/bin/sh
-# A stand-in for `granary run` on every rank: says where it runs, reports a step, waits.
-rank=${SLURM_PROCID:-0}
-echo "$$ $OMP_NUM_THREADS ${SLURM_NTASKS:-?} $*" > "rank$rank.txt"
-if [ "$rank" = 0 ]; then
-  printf '{"format":"granary-status","version":1,"state":"running","pid":%d,"stage":"discharge",' $$ > status.json.tmp
-  printf '"stage_index":2,"nstages":3,"step":4321,"sim_time":0.02,"grains":150,"grains_in_silo":150,' >> status.json.tmp
-  printf '"particle_steps_per_s":1000,"eta_s":5,"progress":40,"checkpoint_step":-1}' >> status.json.tmp
-  mv status.json.tmp status.json
-fi
-exec sleep 300
-"""
-
-
 def two_ranks(s):
     """A job of 2 ranks: one Slurm job of 2 tasks, both started by srun
     --mpi=pmix in the job's folder (a stand-in engine), rank 0's status file
     the job's progress; a DELETE cancels the Slurm job and every rank."""
     fake = os.path.join(s.shared, "fake-engine")
-    with open(fake, "w") as f:
-        f.write(FAKE)
-    os.chmod(fake, 0o700)
+    grd.fake_engine(fake, "SLURM_PROCID", "SLURM_NTASKS")
     d = grd.Daemon(*s.daemon_args("--engine", fake, "--max-ranks", "2"),
                    env={"SLURM_CONF": s.cluster.conf})
     try:

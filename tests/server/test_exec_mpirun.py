@@ -8,7 +8,6 @@ Skipped without mpirun."""
 import os
 import re
 import shutil
-import signal
 import sys
 import time
 
@@ -20,33 +19,9 @@ if not MPIRUN:
     print("SKIP: no mpirun (Debian's openmpi-bin)")
     sys.exit(77)
 
-FAKE = """#!/bin/sh
-# A stand-in for `granary run`: says where it runs, reports a step, waits.
-rank=${OMPI_COMM_WORLD_RANK:-0}
-echo "$$ $OMP_NUM_THREADS $*" > "rank$rank.txt"
-if [ "$rank" = 0 ]; then
-  printf '{"format":"granary-status","version":1,"state":"running","pid":%d,"stage":"discharge",' $$ > status.json.tmp
-  printf '"stage_index":2,"nstages":3,"step":4321,"sim_time":0.02,"grains":150,"grains_in_silo":150,' >> status.json.tmp
-  printf '"particle_steps_per_s":1000,"eta_s":5,"progress":40,"checkpoint_step":-1}' >> status.json.tmp
-  mv status.json.tmp status.json
-fi
-exec sleep 300
-"""
-
-
-def alive(pid):
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
-    except OSError:
-        return False
-
-
 d = grd.Daemon()
 fake = os.path.join(d.dir, "fake-engine")
-with open(fake, "w") as f:
-    f.write(FAKE)
-os.chmod(fake, 0o700)
+grd.fake_engine(fake, "OMPI_COMM_WORLD_RANK")
 d.args += ["--engine", fake, "--cores", "1", "--max-ranks", "2", "--threads", "1",
            "--cancel-grace", "2"]
 leader = None
@@ -88,9 +63,9 @@ try:
     r = d.request("DELETE", f"/jobs/{job}")
     grd.check(r.status == 200, "dismissed")
     t0 = time.time()
-    while time.time() - t0 < 15 and (any(alive(p) for p in pids) or alive(leader)):
+    while time.time() - t0 < 15 and (any(grd.alive(p) for p in pids) or grd.alive(leader)):
         time.sleep(0.05)
-    grd.check(not any(alive(p) for p in pids) and not alive(leader),
+    grd.check(not any(grd.alive(p) for p in pids) and not grd.alive(leader),
               f"mpirun and both ranks stopped {time.time() - t0:.2f} s after the DELETE")
     t0 = time.time()
     while os.path.exists(jd) and time.time() - t0 < 10:
@@ -115,12 +90,6 @@ finally:
     if d.proc:
         d.kill9()
     if leader:
-        for pid in os.listdir("/proc"):
-            try:
-                with open(f"/proc/{pid}/stat") as f:
-                    if int(f.read().rsplit(")", 1)[1].split()[3]) == leader:
-                        os.kill(int(pid), signal.SIGKILL)
-            except (OSError, ValueError, IndexError):
-                pass
+        grd.kill_sessions({leader})
     d.cleanup()
 grd.finish()

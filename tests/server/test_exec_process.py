@@ -9,7 +9,6 @@ import json
 import os
 import re
 import shutil
-import signal
 import subprocess
 import time
 
@@ -51,32 +50,6 @@ def wall_s(g):
 
 ARGS = ("--executor", "process", "--threads", "1", "--checkpoint-s", "0.3",
         "--progress-s", "0.2", "--cancel-grace", "2", "--cores", "2")
-
-
-def alive(pid):
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
-    except OSError:
-        return False
-
-
-def kill_sessions(sids):
-    """SIGKILL to every process of those sessions (a run: mpirun puts each rank
-    in a process group of its own, in mpirun's session)."""
-    for pid in os.listdir("/proc"):
-        try:
-            with open(f"/proc/{pid}/stat") as f:
-                if int(f.read().rsplit(")", 1)[1].split()[3]) in sids:
-                    os.kill(int(pid), signal.SIGKILL)
-        except (OSError, ValueError, IndexError):
-            pass
-
-
-def kill_runs(d):
-    """Kills what is left of every run the daemon launched."""
-    kill_sessions({int(h.split(":")[1]) for h in
-                   re.findall(r"process run (local:\d+:\d+:\w+)", d.log_text())})
 
 
 def launches(d, job):
@@ -189,7 +162,7 @@ try:
     engine = st["pid"]
     d.kill9()
     time.sleep(0.5)
-    grd.check(alive(engine), f"the engine (pid {engine}) outlives the daemon's kill -9")
+    grd.check(grd.alive(engine), f"the engine (pid {engine}) outlives the daemon's kill -9")
     d.start()
     g = d.wait(job, timeout=300)
     grd.check(g["status"] == "successful", f"taken up and finished ({g['message']})")
@@ -205,9 +178,9 @@ try:
     st = json.load(open(os.path.join(d.job_dir(job), "status.json")))
     d.kill9()
     leader = int(launches(d, job)[0].split(":")[1])
-    kill_sessions({leader})
+    grd.kill_sessions({leader})
     time.sleep(0.3)
-    grd.check(not alive(st["pid"]), "the engine is gone too")
+    grd.check(not grd.alive(st["pid"]), "the engine is gone too")
     d.start()
     g = d.wait(job, timeout=300)
     log = open(os.path.join(d.job_dir(job), "engine.log")).read()
@@ -230,7 +203,7 @@ try:
     # the engine writes its outcome, then closes its files and exits: a daemon
     # started before that exit rightly takes the run up as still running
     pid = json.load(open(status))["pid"]
-    while time.time() - t0 < 300 and alive(pid):
+    while time.time() - t0 < 300 and grd.alive(pid):
         time.sleep(0.05)
     d.start()
     g = d.wait(job, timeout=60)
@@ -245,9 +218,9 @@ try:
     t0 = time.time()
     r = d.request("DELETE", f"/jobs/{job}")
     grd.check(r.status == 200 and r.json()["status"] == "dismissed", "dismissed while running")
-    while alive(pid) and time.time() - t0 < 10:
+    while grd.alive(pid) and time.time() - t0 < 10:
         time.sleep(0.05)
-    grd.check(not alive(pid), f"its engine stopped {time.time() - t0:.2f} s after the DELETE")
+    grd.check(not grd.alive(pid), f"its engine stopped {time.time() - t0:.2f} s after the DELETE")
     t0 = time.time()
     while os.path.exists(d.job_dir(job)) and time.time() - t0 < 10:
         time.sleep(0.05)
@@ -274,6 +247,6 @@ try:
 finally:
     if d.proc:
         d.kill9()
-    kill_runs(d)
+    grd.kill_runs(d)
     d.cleanup()
 grd.finish()

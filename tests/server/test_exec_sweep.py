@@ -72,13 +72,6 @@ finally:
     if d.proc:
         d.kill9()
     # what is left of the runs it launched (their sessions), then the daemon's files
-    sids = {int(x) for x in re.findall(r"process run local:(\d+):", d.log_text())}
-    for pid in os.listdir("/proc"):
-        try:
-            with open(f"/proc/{pid}/stat") as f:
-                if int(f.read().rsplit(")", 1)[1].split()[3]) in sids:
-                    os.kill(int(pid), signal.SIGKILL)
-        except (OSError, ValueError, IndexError):
-            pass
+    grd.kill_runs(d)
     d.cleanup()
 grd.finish()
