@@ -248,7 +248,6 @@ void gr_domain_free(GrDomain *d)
         free(d->comm);
     }
     free(d->gslab_start);
-    free(d->ghit_start);
     free(d->gslab_layer);
     free(d->owner);
     free(d->layer_n);
@@ -281,18 +280,14 @@ void gr_domain_reset(GrSim *sim)
     sim->dom.stale = 0;
 }
 
-/* counts and displacements (bytes) of each rank's share of an array whose
- * entry for global slab boundary k is at[k], unit bytes each */
-static void shares(GrDomain *d, const int32_t *at, const int32_t *csr, size_t unit)
+/* counts and displacements (bytes) of each rank's own grains in an array of
+ * unit bytes per grain */
+static void shares(GrDomain *d, size_t unit)
 {
+    const int32_t *at = d->gslab_start;
     for (int r = 0; r < d->nranks; r++) {
-        long b = at[d->cut[r]], e = at[d->cut[r + 1]];
-        if (csr) {
-            b = csr[b];
-            e = csr[e];
-        }
-        d->counts[r] = (int)((size_t)(e - b) * unit);
-        d->displs[r] = (int)((size_t)b * unit);
+        d->counts[r] = (int)((size_t)(at[d->cut[r + 1]] - at[d->cut[r]]) * unit);
+        d->displs[r] = (int)((size_t)at[d->cut[r]] * unit);
     }
 }
 
@@ -302,6 +297,13 @@ static void gather(GrDomain *d, void *base)
         d->sync_bytes += r == d->rank ? 0.0 : (double)d->counts[r];
     MPI_Allgatherv(MPI_IN_PLACE, 0, MPI_DATATYPE_NULL, base, d->counts, d->displs, MPI_BYTE,
                    comm_of(d));
+}
+
+/* The local slab list's offset: local slab l is global slab off + l. */
+static int local_offset(const GrDomain *d)
+{
+    const int a = d->cut[d->rank], b = d->cut[d->rank + 1];
+    return a == b ? 0 : ((a > 0 ? a - 1 : 0) & ~1);
 }
 
 /* This rank's own slabs' live histories, in list order (pairs, then wall
@@ -322,8 +324,7 @@ static void own_histories(const GrSim *sim, GrHistRec *out, long *np, long *nw)
                 c++;
             }
     *np = c;
-    const int a = d->cut[d->rank], b = d->cut[d->rank + 1];
-    const int off = a == b ? 0 : ((a > 0 ? a - 1 : 0) & ~1);
+    const int a = d->cut[d->rank], b = d->cut[d->rank + 1], off = local_offset(d);
     long h0 = a == b ? 0 : nb->slab_hit_start[a - off],
          h1 = a == b ? 0 : nb->slab_hit_start[b - off];
     for (long h = h0; h < h1; h++) {
@@ -397,7 +398,7 @@ static GrStatus gather_histories(GrSim *sim, GrError *err)
 /* One array's own ranges onto rank 0. */
 static void gather_root(GrDomain *d, void *base, size_t unit)
 {
-    shares(d, d->gslab_start, NULL, unit);
+    shares(d, unit);
     for (int r = 1; r < d->nranks; r++)
         d->root_gather_bytes += d->rank == 0 ? (double)d->counts[r] : 0.0;
     if (d->rank == 0)
@@ -440,7 +441,7 @@ GrStatus gr_domain_sync(GrSim *sim, GrError *err)
         return GR_OK;
     GrStore *s = &sim->s;
     const double t0 = gr_wall_seconds();
-    shares(d, d->gslab_start, NULL, sizeof(GrV4));
+    shares(d, sizeof(GrV4));
     gather(d, s->pos);
     gather(d, s->vel);
     gather(d, s->frc);
@@ -449,9 +450,9 @@ GrStatus gr_domain_sync(GrSim *sim, GrError *err)
         gather(d, s->trq);
     }
     /* the ids and materials: a rebuild moved grains between ranks */
-    shares(d, d->gslab_start, NULL, sizeof *s->id);
+    shares(d, sizeof *s->id);
     gather(d, s->id);
-    shares(d, d->gslab_start, NULL, sizeof *s->mat);
+    shares(d, sizeof *s->mat);
     gather(d, s->mat);
     GrStatus st = gather_histories(sim, err);
     d->stale = 0;
@@ -516,9 +517,6 @@ GrStatus gr_domain_reserve_slabs(GrDomain *d, int ns, GrError *err)
     int32_t *a = realloc(d->gslab_start, (size_t)cap * sizeof *a);
     if (a)
         d->gslab_start = a;
-    int32_t *b = realloc(d->ghit_start, (size_t)cap * sizeof *b);
-    if (b)
-        d->ghit_start = b;
     int *l = realloc(d->gslab_layer, (size_t)cap * sizeof *l);
     if (l)
         d->gslab_layer = l;
@@ -528,7 +526,7 @@ GrStatus gr_domain_reserve_slabs(GrDomain *d, int ns, GrError *err)
     double *c = realloc(d->slab_cost, (size_t)cap * sizeof *c);
     if (c)
         d->slab_cost = c;
-    if (!a || !b || !l || !o || !c)
+    if (!a || !l || !o || !c)
         return gr_error_set(err, GR_ERR_NOMEM, NULL, "cannot allocate the domain's slabs");
     d->gslab_cap = cap;
     long recn = cap * (3 + 3 * GR_MAX_WALLS);
@@ -616,13 +614,6 @@ void gr_domain_held(const GrSim *sim, long *h0, long *h1)
     *h1 = sim->dom.h1;
 }
 
-/* The local slab list's offset: local slab l is global slab off + l. */
-static int local_offset(const GrDomain *d)
-{
-    const int a = d->cut[d->rank], b = d->cut[d->rank + 1];
-    return a == b ? 0 : ((a > 0 ? a - 1 : 0) & ~1);
-}
-
 int gr_domain_own_slab(const GrSim *sim, int k)
 {
     const GrDomain *d = &sim->dom;
@@ -661,20 +652,11 @@ long gr_domain_count_grains(GrSim *sim, long *in_silo)
     GrDomain *d = &sim->dom;
     if (!gr_domain_multi(d) || !d->valid || !d->stale)
         return gr_count_grains(sim, in_silo);
-    const GrStore *s = &sim->s;
-    const double zb = sim->base_wall >= 0 ? sim->silo.base_z : -INFINITY;
     long c[2] = {0, 0};
-    for (long i = d->g0; i < d->g1; i++) {
-        const int live = !GR_GONE(s->pos[i]);
-        c[0] += live;
-        c[1] += live && s->pos[i].z > zb;
-    }
+    gr_count_range(sim, d->g0, d->g1, c);
     /* the grains that arrived since the rebuild: every rank has them */
-    for (long i = d->glist; d->rank == 0 && i < s->n; i++) {
-        const int live = !GR_GONE(s->pos[i]);
-        c[0] += live;
-        c[1] += live && s->pos[i].z > zb;
-    }
+    if (d->rank == 0)
+        gr_count_range(sim, d->glist, sim->s.n, c);
     MPI_Allreduce(MPI_IN_PLACE, c, 2, MPI_LONG, MPI_SUM, comm_of(d));
     if (in_silo)
         *in_silo = c[1];

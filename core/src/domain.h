@@ -29,11 +29,11 @@ typedef struct GrDomain {
     void *comm;       /* MPI_Comm *, the run's own duplicate (NULL on one process) */
     int valid;        /* cuts made since the state was last whole on every rank */
     int stale;        /* some rank changed its grains since the last sync */
-    /* the global slabs of the last rebuild: grains and wall hits */
+    /* the global slabs of the last rebuild: their first grains */
     int gnslab;
-    int32_t *gslab_start, *ghit_start; /* gnslab + 1 */
-    int *gslab_layer;                  /* the cell layer each global slab starts at */
-    int *owner;                        /* per global slab */
+    int32_t *gslab_start; /* gnslab + 1 */
+    int *gslab_layer;     /* the cell layer each global slab starts at */
+    int *owner;           /* per global slab */
     long gslab_cap;
     int *cut;    /* nranks + 1: rank r owns global slabs [cut[r], cut[r + 1]) */
     long g0, g1; /* the grains this rank integrates (the whole store on one process) */

@@ -309,21 +309,26 @@ double gr_kinetic_energy(const GrSim *sim)
     return e;
 }
 
+void gr_count_range(const GrSim *sim, long i0, long i1, long count[2])
+{
+    const GrStore *s = &sim->s;
+    const double zb = sim->base_wall >= 0 ? sim->silo.base_z : -INFINITY;
+    for (long i = i0; i < i1; i++) {
+        const int live = !GR_GONE(s->pos[i]);
+        count[0] += live;
+        count[1] += live && s->pos[i].z > zb;
+    }
+}
+
 /* Grains still in the scene (not parked) and, of those, above the base
  * plane: one pass for both. in_silo may be NULL. */
 long gr_count_grains(const GrSim *sim, long *in_silo)
 {
-    const GrStore *s = &sim->s;
-    long active = 0, above = 0;
-    double zb = sim->base_wall >= 0 ? sim->silo.base_z : -INFINITY;
-    for (long i = 0; i < s->n; i++) {
-        int live = !GR_GONE(s->pos[i]);
-        active += live;
-        above += live && s->pos[i].z > zb;
-    }
+    long c[2] = {0, 0};
+    gr_count_range(sim, 0, sim->s.n, c);
     if (in_silo)
-        *in_silo = above;
-    return active;
+        *in_silo = c[1];
+    return c[0];
 }
 
 long gr_grains_in_silo(const GrSim *sim)

@@ -28,6 +28,9 @@ GrStatus gr_kick_flush(GrSim *sim, GrError *err);
 GrStatus gr_kick_flush_own(GrSim *sim, GrError *err);
 double gr_kinetic_energy(const GrSim *sim);
 long gr_count_grains(const GrSim *sim, long *in_silo);
+/* Adds grains [i0, i1) still in the scene to count[0], those of them above
+ * the base plane to count[1]. */
+void gr_count_range(const GrSim *sim, long i0, long i1, long count[2]);
 long gr_grains_in_silo(const GrSim *sim);
 
 /* step.c */

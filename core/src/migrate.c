@@ -18,6 +18,7 @@
  * since the last rebuild (a fill batch) are on every rank: each keeps those
  * in its layers. */
 #include <math.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -464,15 +465,17 @@ static GrStatus place_grains(GrSim *sim, long o0, long o1, long e0, long nrecv, 
         return nomem(err, "sort's buffer");
     GrV4 *tmp = d->cand;
     GrV4 *arr[5] = {s->pos, s->vel, s->frc, s->omg, s->trq};
+    static const size_t field[5] = {offsetof(GrMigrant, pos), offsetof(GrMigrant, vel),
+                                    offsetof(GrMigrant, frc), offsetof(GrMigrant, omg),
+                                    offsetof(GrMigrant, trq)};
     for (int a = 0; a < 5; a++) {
         if (!arr[a])
             continue;
-        for (long k = 0; k < m; k++) {
-            const GrMigrant *g = order[k] < 0 ? &recv[-1 - order[k]] : NULL;
-            const GrV4 *src[5] = {g ? &g->pos : NULL, g ? &g->vel : NULL, g ? &g->frc : NULL,
-                                  g ? &g->omg : NULL, g ? &g->trq : NULL};
-            tmp[k] = g ? *src[a] : arr[a][order[k]];
-        }
+        for (long k = 0; k < m; k++)
+            tmp[k] =
+                order[k] >= 0
+                    ? arr[a][order[k]]
+                    : *(const GrV4 *)(const void *)((const char *)&recv[-1 - order[k]] + field[a]);
         memcpy(arr[a] + h0, tmp, (size_t)m * sizeof *tmp);
     }
     int64_t *ids = (int64_t *)(void *)tmp;
