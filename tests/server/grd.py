@@ -184,6 +184,23 @@ exec sleep 300
     os.chmod(path, 0o700)
 
 
+def read_ranks(job_dir, ranks=2, timeout=60):
+    """The words of each rank's rankR.txt (fake_engine), waiting up to timeout
+    for all of them; [] for a rank that wrote none."""
+    t0 = time.time()
+    paths = [os.path.join(job_dir, f"rank{r}.txt") for r in range(ranks)]
+    while time.time() - t0 < timeout and not all(os.path.exists(p) for p in paths):
+        time.sleep(0.1)
+    out = []
+    for p in paths:
+        try:
+            with open(p) as f:
+                out.append(f.read().split())
+        except OSError:
+            out.append([])
+    return out
+
+
 def h5_values(path, dataset):
     """A dataset's values as floats, read with h5dump."""
     out = subprocess.run(["h5dump", "-m", "%.17g", "-d", dataset, "-y", "-w", "0", path],

@@ -310,16 +310,7 @@ def two_ranks(s):
         d.start()
         job = d.submit(scenes.lattice_silo(n=50), ranks=2).json()["jobID"]
         jd = s.job_dir(job)
-        t0 = time.time()
-        while time.time() - t0 < 60 and not all(
-                os.path.exists(os.path.join(jd, f"rank{r}.txt")) for r in (0, 1)):
-            time.sleep(0.1)
-        ranks = []
-        for r in (0, 1):
-            try:
-                ranks.append(open(os.path.join(jd, f"rank{r}.txt")).read().split())
-            except OSError:
-                ranks.append([])
+        ranks = grd.read_ranks(jd)
         grd.check(all(len(x) > 6 and x[1] == "1" and x[2] == "2" and
                       x[3:7] == ["run", "scene.json", "-o", "result.h5"] for x in ranks),
                   f"two ranks: both tasks of one Slurm job run the engine in its folder: {ranks}")

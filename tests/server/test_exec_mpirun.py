@@ -29,16 +29,7 @@ try:
     d.start()
     job = d.submit(scenes.lattice_silo(n=50), ranks=2).json()["jobID"]
     jd = d.job_dir(job)
-    t0 = time.time()
-    while time.time() - t0 < 60 and not all(
-            os.path.exists(os.path.join(jd, f"rank{r}.txt")) for r in (0, 1)):
-        time.sleep(0.1)
-    ranks = []
-    for r in (0, 1):
-        try:
-            ranks.append(open(os.path.join(jd, f"rank{r}.txt")).read().split())
-        except OSError:
-            ranks.append([])
+    ranks = grd.read_ranks(jd)
     grd.check(all(len(x) > 3 for x in ranks), f"both ranks started in the job's folder: {ranks}")
     grd.check(all(x[1] == "1" and x[2:6] == ["run", "scene.json", "-o", "result.h5"] and
                   "--status" in x and "--checkpoint" in x for x in ranks if len(x) > 6),
