@@ -179,8 +179,14 @@ def cancel_running(s):
     st = s.wait_slurm(job, ("RUNNING",))
     grd.check(st == "RUNNING", f"cancel: the Slurm job runs ({st})")
     g = s.wait_step(job)
+    # the steps come from the status file at once, the message from the
+    # daemon's next poll of Slurm (every --slurm-poll seconds)
+    t0 = time.time()
+    while "running in Slurm as job" not in g["message"] and time.time() - t0 < 10:
+        time.sleep(0.2)
+        g = d.get(f"/jobs/{job}").json()
     grd.check("running in Slurm as job" in g["message"],
-              f"its message says where it runs: '{g['message']}'")
+              f"its message says where it runs within 10 s of its first steps: '{g['message']}'")
     grd.check(g["status"] == "running" and g["granary"].get("step", 0) > 0,
               f"cancel: the engine reports steps through its status file "
               f"(step {g['granary'].get('step')})")
